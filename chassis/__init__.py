@@ -1,0 +1,2 @@
+"""In-plane tracked chassis in PyBullet (the multibody side)."""
+__all__: list[str] = []

@@ -1,0 +1,2 @@
+"""Co-simulation master, scenarios, observers and CLI."""
+__all__: list[str] = []

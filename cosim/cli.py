@@ -1,0 +1,46 @@
+"""`cosim` command line: one dispatcher, each sub-command in its own module.
+
+A command module defines ``register(subparsers)`` which adds its parser and sets
+``func`` to a callable taking the parsed args and returning an exit code. Errors of
+the project's hierarchy become one message on stderr and their exit code (2 bad input,
+1 run failed); nothing else is caught, so a bug still shows its traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from cosim.errors import CosimError
+
+__all__ = ["main", "COMMAND_MODULES"]
+
+# Add a module here when its command lands; order is the order in `cosim --help`.
+COMMAND_MODULES = [
+    "cosim.commands.fmu",
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except CosimError as exc:
+        print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"cosim {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
