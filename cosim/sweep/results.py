@@ -1,0 +1,160 @@
+"""Sweep results on disk: ``sweep.csv`` (one row per case, appended as each finishes)
+and one folder per case (``cases/<case_id>/``: the case's scenario, its summary and
+whatever the case runner wrote).
+
+sweep.csv columns: one per swept parameter (named by its dotted path, value in the
+scenario's units: SI), then ``scenario, EF, CF_BA, CF_BD, CF_AA, CF_PA,
+peak_bounce_acc`` (m/s2), ``breakdowns`` (JSON list of the run's breakdown events),
+``wall_time_s`` (s, the case on its worker), ``status`` (``ok`` or the error, one line)
+and ``case`` (the case's folder name). Floats are written with repr, so they read
+back bit-exact.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from cosim.errors import BadInput
+from cosim.sweep.expand import Case, format_value
+
+__all__ = ["METRIC_COLUMNS", "ResultStore", "read_results", "csv_columns"]
+
+METRIC_COLUMNS = ["scenario", "EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA", "peak_bounce_acc", "breakdowns",
+                  "wall_time_s", "status", "case"]
+_NUMERIC = {"EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA", "peak_bounce_acc", "wall_time_s"}
+
+
+def csv_columns(swept_paths: list[str]) -> list[str]:
+    """The sweep.csv header for these swept dotted paths."""
+    clash = sorted(set(swept_paths) & set(METRIC_COLUMNS))
+    if clash:
+        raise BadInput(f"swept paths {clash} clash with sweep.csv's result columns")
+    return [*swept_paths, *METRIC_COLUMNS]
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return "" if math.isnan(value) else repr(value)
+    if isinstance(value, (list, dict, tuple)):
+        return json.dumps(value, default=str, separators=(",", ":"))
+    return str(value)
+
+
+def _jsonable(value: Any) -> Any:
+    """Summary values as JSON (numpy scalars/arrays, paths, NaN -> null)."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if hasattr(value, "tolist"):
+        return _jsonable(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return str(value)
+
+
+def read_results(out_dir: str | Path) -> list[dict[str, str]]:
+    """The rows of ``out_dir/sweep.csv`` as dicts of strings ([] if there is none)."""
+    path = Path(out_dir) / "sweep.csv"
+    if not path.exists():
+        return []
+    with path.open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+class ResultStore:
+    """Writes a sweep's results as cases finish.
+
+    out_dir: the sweep's folder; swept_paths: the parameter columns; resume: keep the
+    cases already done (status ok) and drop the rows of cases that failed (they run
+    again); without resume an existing sweep.csv is an error (so results are never
+    silently mixed).
+    """
+
+    def __init__(self, out_dir: str | Path, swept_paths: list[str], *, resume: bool) -> None:
+        self.out_dir = Path(out_dir)
+        self.columns = csv_columns(swept_paths)
+        self.csv_path = self.out_dir / "sweep.csv"
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.done: set[str] = set()
+        if self.csv_path.exists():
+            if not resume:
+                raise BadInput(
+                    f"{self.csv_path} exists: pass --resume to continue that sweep, or choose another --out"
+                )
+            with self.csv_path.open(newline="") as fh:
+                reader = csv.DictReader(fh)
+                header = reader.fieldnames or []
+                rows = list(reader)
+            if header != self.columns:
+                raise BadInput(
+                    f"{self.csv_path} has columns {header}, this sweep writes {self.columns}: "
+                    "it is another sweep; choose another --out"
+                )
+            kept = [r for r in rows if r.get("status") == "ok"]
+            self.done = {r["case"] for r in kept}
+            if len(kept) != len(rows):
+                tmp = self.csv_path.with_suffix(".csv.tmp")
+                with tmp.open("w", newline="") as fh:
+                    w = csv.DictWriter(fh, fieldnames=self.columns)
+                    w.writeheader()
+                    w.writerows(kept)
+                os.replace(tmp, self.csv_path)
+        else:
+            with self.csv_path.open("w", newline="") as fh:
+                csv.DictWriter(fh, fieldnames=self.columns).writeheader()
+
+    def row(self, case: Case, result: Mapping[str, Any]) -> dict[str, str]:
+        """The sweep.csv row of a finished case. result: the worker's case result."""
+        summary = result.get("summary") or {}
+        row = {p: format_value(v) for p, v in case.values.items()}
+        for col in METRIC_COLUMNS:
+            row[col] = _cell(summary.get(col))
+        row["scenario"] = case.scenario
+        row["wall_time_s"] = _cell(float(result["wall_time_s"]))
+        row["status"] = result["status"]
+        row["case"] = case.case_id
+        return row
+
+    def write(self, case: Case, result: Mapping[str, Any]) -> dict[str, str]:
+        """Write the case's folder, then append its row (flushed to disk); return the row."""
+        folder = self.out_dir / "cases" / case.case_id
+        if folder.exists():
+            shutil.rmtree(folder)
+        folder.mkdir(parents=True)
+        for rel, blob in (result.get("files") or {}).items():
+            target = (folder / rel).resolve()
+            if folder.resolve() not in target.parents:
+                continue  # a runner must not write outside its case folder
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(blob)
+        (folder / "scenario.yaml").write_text(yaml.safe_dump(case.data, sort_keys=False))
+        row = self.row(case, result)
+        record = {
+            "case": case.case_id,
+            "scenario": case.scenario,
+            "source": str(case.source) if case.source else None,
+            "values": _jsonable(case.values),
+            "status": result["status"],
+            "wall_time_s": result["wall_time_s"],
+            "summary": _jsonable(result.get("summary")),
+        }
+        (folder / "case.json").write_text(json.dumps(record, indent=2))
+        with self.csv_path.open("a", newline="") as fh:
+            csv.DictWriter(fh, fieldnames=self.columns).writerow(row)
+            fh.flush()
+            os.fsync(fh.fileno())
+        self.done.add(case.case_id)
+        return row

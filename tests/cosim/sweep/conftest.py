@@ -1,0 +1,16 @@
+"""Shared fixtures of the sweep tests: one LocalCluster per module (it costs seconds)."""
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(scope="module")
+def dask_client():
+    """A real 2-process LocalCluster (one thread each), shared by the module's tests."""
+    from cosim.sweep import local_client
+
+    client = local_client(2)
+    yield client
+    cluster = client.cluster
+    client.close()
+    cluster.close()
