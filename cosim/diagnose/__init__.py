@@ -1,0 +1,2 @@
+"""Measured-data diagnosis of the single-cylinder rig: load, simulate, calibrate, extend."""
+__all__: list[str] = []
