@@ -1,0 +1,25 @@
+# Crossing a CRTS track: two 176 mm rails at 1435 mm gauge (paper Fig. 11a), 1 km/h.
+name: rail
+description: CRTS rail crossing, 1 km/h, road mode
+units:
+  hydraulics:
+    path: builtin
+    parameters:
+      pipe_diameter: 0.006
+      pipe_length: 0.5
+      gas_chamber_length: 0.085
+  chassis:
+    type: pybullet
+    track: band
+master:
+  algorithm: gauss-seidel
+  macro_step_s: 1.0e-3
+  extrapolation: linear
+  end_time_s: 25.0
+road:
+  type: crts_rail
+  start_x_m: 2.5
+  height_m: 0.176
+  rail_gauge_m: 1.435
+events:
+  - {time_s: 0.0, mode: road}

@@ -1,0 +1,24 @@
+# The 200 mm step barrier (rail board, paper Fig. 11c) at 1 km/h in road mode.
+name: step
+description: Step barrier, 200 mm, 1 km/h, road mode (paper 5.2)
+units:
+  hydraulics:
+    path: builtin
+    parameters:
+      pipe_diameter: 0.006
+      pipe_length: 0.5
+      gas_chamber_length: 0.085
+  chassis:
+    type: pybullet
+    track: band
+master:
+  algorithm: gauss-seidel
+  macro_step_s: 1.0e-3
+  extrapolation: linear
+  end_time_s: 20.0
+road:
+  type: step
+  start_x_m: 2.5
+  height_m: 0.2
+events:
+  - {time_s: 0.0, mode: road}

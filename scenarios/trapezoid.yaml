@@ -1,0 +1,34 @@
+# The default scenario: the half-vehicle crosses the 176 mm trapezoidal barrier
+# (paper Fig. 11b, section 5.2) at 1 km/h in road mode, nominal suspension of the ride
+# study (pipe d = 6 mm, l = 0.5 m, gas chamber L = 85 mm).
+# Edit with completion: `cosim schema > scenario.schema.json`.
+name: trapezoid
+description: Trapezoidal barrier, 176 mm, 1 km/h, road mode (paper 5.2)
+units:
+  hydraulics:
+    type: fmu
+    path: builtin            # the project's hydropneumatic FMU, built on demand
+    parameters:
+      pipe_diameter: 0.006
+      pipe_length: 0.5
+      gas_chamber_length: 0.085
+  chassis:
+    type: pybullet
+    track: band
+connections:
+  - default                  # displacement/velocity -> FMU, forces -> chassis
+master:
+  algorithm: gauss-seidel
+  macro_step_s: 1.0e-3
+  extrapolation: linear
+  energy_correction: false
+  end_time_s: 20.0
+road:
+  type: trapezoid
+  start_x_m: 2.5
+  height_m: 0.176
+speed_kmh: 1.0
+events:
+  - {time_s: 0.0, mode: road}
+outputs:
+  decimation: 1
