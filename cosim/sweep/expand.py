@@ -28,6 +28,7 @@ __all__ = [
     "KnownKeys",
     "expand",
     "expand_file",
+    "load_bases",
     "get_path",
     "set_path",
     "case_id",
@@ -213,13 +214,18 @@ def _load_base(path: Path, where: str, name: str) -> dict[str, Any]:
     return data
 
 
+def load_bases(spec: SweepSpec, sweep_path: str | Path) -> tuple[dict[str, dict[str, Any]], dict[str, Path]]:
+    """The base scenarios' data and files (paths relative to the sweep file)."""
+    folder = Path(sweep_path).resolve().parent
+    sources = {name: (folder / rel).resolve() for name, rel in spec.scenarios.items()}
+    bases = {name: _load_base(src, str(sweep_path), name) for name, src in sources.items()}
+    return bases, sources
+
+
 def expand_file(
     path: str | Path, *, known_keys: KnownKeys | None = None
 ) -> tuple[SweepSpec, list[Case]]:
     """Load a sweep file and its base scenarios (relative to it) and expand it."""
-    where = str(path)
     spec = load_sweep(path)
-    folder = Path(path).resolve().parent
-    sources = {name: (folder / rel).resolve() for name, rel in spec.scenarios.items()}
-    bases = {name: _load_base(src, where, name) for name, src in sources.items()}
-    return spec, expand(spec, bases, sources=sources, where=where, known_keys=known_keys)
+    bases, sources = load_bases(spec, path)
+    return spec, expand(spec, bases, sources=sources, where=str(path), known_keys=known_keys)

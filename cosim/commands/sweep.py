@@ -1,0 +1,112 @@
+"""`cosim sweep SWEEP.yaml [--out DIR] [--scheduler ADDRESS] [--workers N] [--resume]`.
+
+Expands the sweep file (cosim.sweep.spec), validates every case as a scenario, runs
+the cases on dask.distributed (a LocalCluster of one process per core by default, or
+the existing cluster at --scheduler) and writes DIR/sweep.csv (a row per case as it
+finishes), DIR/cases/<case>/ and DIR/plots/. Exit 0 when every case is ok, 1 when
+some failed (their rows say why), 2 for a bad sweep file or arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from cosim.errors import BadInput
+
+__all__ = ["register", "run"]
+
+DEFAULT_RUNNER = "cosim.sweep.runner:run_scenario_case"
+
+
+def register(subparsers: Any) -> None:
+    """Add the `sweep` sub-command."""
+    p = subparsers.add_parser("sweep", help="run a parameter sweep (locally or on a Dask cluster)",
+                              description=__doc__.splitlines()[0])
+    p.add_argument("sweep", type=Path, help="sweep file (YAML), see scenarios/sweeps/")
+    p.add_argument("--out", type=Path, default=None, help="result folder (default: sweeps/<sweep file stem>)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="existing Dask scheduler, e.g. tcp://host:8786 (its workers are used as they are)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--resume", action="store_true", help="skip the cases already done in --out")
+    p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",
+                   help="set a dotted scenario path for every case (YAML value), e.g. master.end_time_s=5; repeatable")
+    p.add_argument("--runner", default=DEFAULT_RUNNER, metavar="MODULE:FUNCTION",
+                   help="case runner (data, out_dir) -> summary dict; default: the co-simulation")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _load_runner(spec: str):
+    mod, _, name = spec.partition(":")
+    if not mod or not name:
+        raise BadInput(f"--runner {spec!r}: write MODULE:FUNCTION")
+    try:
+        return getattr(importlib.import_module(mod), name)
+    except (ImportError, AttributeError) as exc:
+        raise BadInput(f"--runner {spec!r}: {exc}") from None
+
+
+def _overrides(items: list[str]) -> dict[str, Any]:
+    out = {}
+    for item in items:
+        path, eq, text = item.partition("=")
+        if not eq or not path:
+            raise BadInput(f"--set {item!r}: write PATH=VALUE, e.g. master.end_time_s=5")
+        out[path.strip()] = yaml.safe_load(text)
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the sweep named by ``args``; return the exit code."""
+    from cosim.sweep.execute import run_sweep
+    from cosim.sweep.expand import expand, load_bases
+    from cosim.sweep.plots import plot_sweep
+    from cosim.sweep.spec import load_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"--workers {args.workers}: need at least 1")
+    if args.scheduler and args.workers is not None:
+        print("cosim sweep: --workers ignored with --scheduler (the cluster is used as it is)", file=sys.stderr)
+    runner = _load_runner(args.runner)
+    default = args.runner == DEFAULT_RUNNER
+    where = str(args.sweep)
+    spec = load_sweep(args.sweep)
+    extra = _overrides(args.overrides)
+    if extra:
+        clash = sorted(set(extra) & set(spec.swept_paths()))
+        if clash:
+            raise BadInput(f"--set {clash}: these paths are swept by {where}")
+        spec = spec.model_copy(update={"set": {**spec.set, **extra}})
+
+    bases, sources = load_bases(spec, args.sweep)
+    known = None
+    if default:
+        from cosim.sweep.runner import scenario_known_keys
+
+        known = scenario_known_keys
+    cases = expand(spec, bases, sources=sources, where=where, known_keys=known)
+    if default:
+        from cosim.sweep.runner import prepare_cases
+
+        cases = prepare_cases(cases, where=where)
+
+    out = args.out or Path("sweeps") / args.sweep.stem
+    print(f"cosim sweep: {len(cases)} case(s) -> {out}", file=sys.stderr)
+    outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
+                        workers=args.workers, resume=args.resume, progress=not args.no_progress)
+    (Path(out) / "sweep.yaml").write_text(args.sweep.read_text())
+    plot_sweep(out, spec.swept_paths())
+    if outcome.skipped:
+        print(f"cosim sweep: {len(outcome.skipped)} case(s) already done, skipped", file=sys.stderr)
+    failed = outcome.failed
+    for r in failed:
+        print(f"cosim sweep: {r['case']}: {r['status']}", file=sys.stderr)
+    print(f"cosim sweep: {len(outcome.rows) - len(failed)} ok, {len(failed)} failed, "
+          f"{outcome.wall_time_s:.1f} s; results in {Path(out) / 'sweep.csv'}", file=sys.stderr)
+    return 1 if failed else 0

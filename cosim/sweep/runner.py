@@ -1,0 +1,106 @@
+"""The co-simulation as a sweep's case runner, and scenario-aware expansion helpers.
+
+``run_scenario_case(data, out_dir)`` validates one case's scenario data (plain data
+with absolute paths, as made by ``prepare_cases``) and runs it with
+``cosim.run.run_scenario``; it is what ``cosim sweep`` runs on each worker.
+``prepare_cases`` validates every case in the client before anything starts (a bad
+value is an exit-2 error naming the case, not a column of failed rows) and replaces
+its data by the validated scenario with paths made absolute, so a worker needs no
+knowledge of where the base file was. ``scenario_known_keys`` lets a swept path name
+a field the base scenario leaves at its default (a schema field, or a parameter of
+the builtin hydropneumatic FMU).
+"""
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import Problem, ScenarioError
+from cosim.sweep.expand import Case
+
+__all__ = ["run_scenario_case", "prepare_cases", "scenario_known_keys"]
+
+
+def run_scenario_case(data: dict[str, Any], out_dir: Path) -> dict[str, Any]:
+    """Run one case's scenario; return its summary as a dict.
+
+    data: a scenario as plain data (paths absolute); out_dir: where the run writes its
+    time series, summary.json and plots.
+    """
+    from cosim.run import run_scenario
+    from cosim.scenario import scenario_from_dict
+
+    summary = run_scenario(scenario_from_dict(data), Path(out_dir))
+    return summary.as_dict() if hasattr(summary, "as_dict") else dict(summary)
+
+
+def prepare_cases(cases: Iterable[Case], *, where: str) -> list[Case]:
+    """Validate each case as a scenario; return cases whose data is the validated
+    scenario (aliases, absolute paths, JSON types). where: the sweep file, for messages.
+
+    Raises ScenarioError listing each invalid case and its problems.
+    """
+    from cosim.scenario import scenario_from_dict
+
+    out, problems = [], []
+    for case in cases:
+        base_dir = case.source.parent if case.source else None
+        try:
+            sc = scenario_from_dict(case.data, base_dir=base_dir)
+        except ScenarioError as exc:
+            for p in exc.problems:
+                problems.append(Problem(f"case {case.case_id}: {p.location}", p.message))
+            continue
+        data = sc.model_dump(mode="json", by_alias=True, exclude_unset=True)
+        out.append(dataclasses.replace(case, data=data))
+    if problems:
+        raise ScenarioError(where, problems)
+    return out
+
+
+def _models_in(annotation: Any) -> list[type]:
+    from pydantic import BaseModel
+
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _models_in(typing.get_args(annotation)[0])
+    if origin is not None:
+        return [m for a in typing.get_args(annotation) for m in _models_in(a)]
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return []
+
+
+def scenario_known_keys(base: Mapping[str, Any], parent: tuple[str, ...]) -> list[str]:
+    """Keys valid under ``parent`` (dotted path segments) of a scenario beyond those in
+    ``base``: the schema's field names there, or under ``units.hydraulics.parameters``
+    of the builtin FMU its parameter names (fmus.params.CircuitParameters)."""
+    from cosim.scenario import Scenario
+
+    if parent == ("units", "hydraulics", "parameters"):
+        path = base.get("units", {}).get("hydraulics", {}).get("path", "builtin")
+        if path == "builtin":
+            from fmus.params import CircuitParameters
+
+            return list(CircuitParameters.model_fields)
+        return []
+    models: list[type] = [Scenario]
+    node: Any = base
+    for seg in parent:
+        nxt = []
+        for m in models:
+            f = m.model_fields.get(seg) or next((f for f in m.model_fields.values() if f.alias == seg), None)
+            if f is not None:
+                nxt += _models_in(f.annotation)
+        node = node.get(seg) if isinstance(node, Mapping) else None
+        tag = node.get("type") if isinstance(node, Mapping) else None
+        tagged = [m for m in nxt if "type" in m.model_fields and m.model_fields["type"].default == tag]
+        models = tagged or nxt
+        if not models:
+            return []
+    if len(models) != 1:
+        return []
+    return [f.alias or n for n, f in models[0].model_fields.items()]
