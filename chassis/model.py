@@ -1,0 +1,345 @@
+"""TrackedChassis: the in-plane tracked chassis in PyBullet behind the API of docs/architecture.md.
+
+Frames: world x forward, z up; the hull centre of mass starts at x = 0 above flat road at
+rest in static equilibrium. Outputs: `hull.z` is measured from that initial static
+position; `hull.pitch` is nose-up positive (rad). Signs at the hydraulic interface:
+`cylinder[i].displacement`/`.velocity` are compression positive (wheel up into the hull),
+zero at the gas pre-charge volume; `cylinder[i].force` (input) is compression positive
+(pushes wheel down and hull up); `tension.*` likewise, force positive tensions the track.
+Cylinders 1..6 from the front. Units SI.
+
+Inputs are held between steps and applied at every physics step (PyBullet clears joint
+forces after each stepSimulation). Accelerations (`hull.az`, `hull.pitch_acc`) are measured
+as the velocity change the integrator made over the last do_step divided by its length:
+PyBullet integrates semi-implicitly (v_{n+1} = v_n + h a_n), so dv/h is exactly the
+acceleration it applied (forces, contacts and constraints), not a noisy derivative of
+positions; over a multi-step do_step it is the mean of the per-step accelerations.
+Drive: the forward speed is held at `speed_m_per_s` (band: velocity motor on the hull's
+x joint with traction moved to the band's ground side; chain: sprocket velocity motor).
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import weakref
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import pybullet as pb
+
+from chassis.params import ChassisParameters
+from chassis.road import Road
+from chassis.track_band import BandGeometry, band_forces, convex_vertices
+from chassis.urdf import JOINT_PITCH, JOINT_WHEEL0, JOINT_X, JOINT_Z, hull_urdf
+
+__all__ = ["TrackedChassis", "Variable", "ChassisState"]
+
+_N_HULL_JOINTS = 9  # x, z, pitch, six wheels
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One chassis variable: name, causality ('input' | 'output'), unit, description."""
+
+    name: str
+    causality: Literal["input", "output"]
+    unit: str
+    description: str
+
+
+def _variables() -> list[Variable]:
+    v: list[Variable] = []
+    for i in range(1, 7):
+        v.append(Variable(f"cylinder[{i}].force", "input", "N", f"cylinder {i} force, compression positive (pushes wheel down, hull up)"))
+    v.append(Variable("tension.force", "input", "N", "tension cylinder force, positive pushes the idler out (tensions the track)"))
+    for i in range(1, 7):
+        v.append(Variable(f"cylinder[{i}].displacement", "output", "m", f"cylinder {i} relative displacement, compression positive, 0 at gas pre-charge"))
+        v.append(Variable(f"cylinder[{i}].velocity", "output", "m/s", f"cylinder {i} relative velocity, compression positive"))
+    v += [
+        Variable("tension.displacement", "output", "m", "idler displacement, compression (pushed in) positive, 0 at start"),
+        Variable("tension.velocity", "output", "m/s", "idler velocity, compression positive"),
+        Variable("hull.x", "output", "m", "hull centre of mass x (forward)"),
+        Variable("hull.vx", "output", "m/s", "hull forward velocity"),
+        Variable("hull.z", "output", "m", "hull centre of mass z from the initial static position"),
+        Variable("hull.vz", "output", "m/s", "hull vertical velocity"),
+        Variable("hull.az", "output", "m/s2", "hull vertical acceleration (integrator's dv/h over the last step)"),
+        Variable("hull.pitch", "output", "rad", "hull pitch, nose up positive"),
+        Variable("hull.pitch_rate", "output", "rad/s", "hull pitch rate"),
+        Variable("hull.pitch_acc", "output", "rad/s2", "hull pitch acceleration (integrator's dw/h over the last step)"),
+    ]
+    for i in range(1, 7):
+        v.append(Variable(f"wheel[{i}].contact_force", "output", "N", f"magnitude of the track/road force on wheel {i}"))
+    v.append(Variable("track.tension", "output", "N", "track tension (chain: mean hinge force; band: NaN)"))
+    return v
+
+
+_VARIABLES = _variables()
+_INPUT_INDEX = {f"cylinder[{i}].force": i - 1 for i in range(1, 7)} | {"tension.force": 6}
+_OUTPUT_NAMES = frozenset(v.name for v in _VARIABLES if v.causality == "output")
+
+
+@dataclass(frozen=True)
+class ChassisState:
+    """Saved chassis state (opaque token for set_state); frees the PyBullet copy when dropped."""
+
+    bullet_state: int
+    python_state: tuple
+
+
+class TrackedChassis:
+    """In-plane tracked chassis (hull, six suspended wheels, band or chain track) in PyBullet.
+
+    params: ChassisParameters; road: Road; track: "band" (fast, no shoes) or "chain" (shoes).
+    """
+
+    def __init__(self, *, params: ChassisParameters | None = None, road: Road | None = None,
+                 track: Literal["band", "chain"] = "band") -> None:
+        if track not in ("band", "chain"):
+            raise ValueError(f"track={track!r}: valid values are 'band' and 'chain'")
+        self.params = params if params is not None else ChassisParameters()
+        self.road = road if road is not None else Road()
+        self.track = track
+        p = self.params
+        self._h = p.physics_step_s
+        self._cid = pb.connect(pb.DIRECT)
+        cid = self._cid
+        pb.setGravity(0, 0, -p.gravity_m_per_s2, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(fixedTimeStep=self._h, numSolverIterations=p.solver_iterations,
+                                     numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid)
+        fd, path = tempfile.mkstemp(suffix=".urdf", prefix="chassis_")
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(hull_urdf(p, chain=(track == "chain")))
+            self._body = pb.loadURDF(path, useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                                     physicsClientId=cid)
+        finally:
+            os.unlink(path)
+        n_j = pb.getNumJoints(self._body, physicsClientId=cid)
+        for j in range(n_j):
+            pb.setJointMotorControl2(self._body, j, pb.VELOCITY_CONTROL, force=0.0, physicsClientId=cid)
+            pb.changeDynamics(self._body, j, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                              physicsClientId=cid)
+        pb.changeDynamics(self._body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        self._inputs = [p.hull_mass_kg * p.gravity_m_per_s2 / 6.0] * 6 + [p.default_tension_force_n]
+        self._f_cyl = np.array(self._inputs[:6])
+        self._st = np.zeros(18)
+        self._steps = 0
+        self._acc = [0.0, 0.0]
+        self._wheel_force = np.zeros(6)
+        self._idler = np.zeros(2)
+        self._tension_out = math.nan
+        self._ctrl_joints = list(range(JOINT_Z, JOINT_WHEEL0 + 6))
+        self._read_joints = list(range(_N_HULL_JOINTS))
+        if track == "band":
+            self._impl: _BandImpl | object = _BandImpl(self)
+        else:
+            from chassis.track_chain import ChainImpl
+            self._impl = ChainImpl(self)
+        self._read()
+        self._z0 = self._st[1]
+        self._closed = False
+
+    # ---------------------------------------------------------------- API
+    def variables(self) -> list[Variable]:
+        """All inputs and outputs (see docs/architecture.md, Chassis API)."""
+        return list(_VARIABLES)
+
+    def set_value(self, name: str, value: float) -> None:
+        """Set an input: `cylinder[i].force` (N) for i = 1..6 or `tension.force` (N)."""
+        idx = _INPUT_INDEX.get(name)
+        if idx is None:
+            raise KeyError(f"chassis input {name!r} does not exist; inputs are "
+                           f"{sorted(_INPUT_INDEX)}")
+        v = float(value)
+        if not math.isfinite(v):
+            raise ValueError(f"chassis input {name!r}: value {value!r} is not a finite number")
+        self._inputs[idx] = v
+        if idx < 6:
+            self._f_cyl[idx] = v
+
+    def get_value(self, name: str) -> float:
+        """Read an output (or an input's held value) by name."""
+        idx = _INPUT_INDEX.get(name)
+        if idx is not None:
+            return self._inputs[idx]
+        st = self._st
+        if name.startswith("cylinder["):
+            i = self._index(name, 6)
+            if name.endswith("].displacement"):
+                return float(st[6 + i])
+            if name.endswith("].velocity"):
+                return float(st[12 + i])
+        elif name.startswith("wheel[") and name.endswith("].contact_force"):
+            return float(self._impl.wheel_contact_force(self._index(name, 6)))
+        simple = {
+            "hull.x": lambda: st[0], "hull.vx": lambda: st[3], "hull.z": lambda: st[1] - self._z0,
+            "hull.vz": lambda: st[4], "hull.az": lambda: self._acc[0], "hull.pitch": lambda: st[2],
+            "hull.pitch_rate": lambda: st[5], "hull.pitch_acc": lambda: self._acc[1],
+            "tension.displacement": lambda: self._impl.tension_displacement(),
+            "tension.velocity": lambda: self._impl.tension_velocity(),
+            "track.tension": lambda: self._impl.track_tension(),
+        }.get(name)
+        if simple is None:
+            raise KeyError(f"chassis variable {name!r} does not exist; see TrackedChassis.variables()")
+        return float(simple())
+
+    def do_step(self, t: float, h: float) -> None:
+        """Advance from t to t + h (s) in physics steps of params.physics_step_s; h a multiple of it."""
+        n = int(round(h / self._h))
+        if n < 1 or abs(n * self._h - h) > 1e-9 * max(1.0, h):
+            raise ValueError(f"do_step: h={h} s must be a positive multiple of physics_step_s={self._h} s")
+        vz0 = self._st[4]
+        w0 = self._st[5]
+        step = self._impl.step
+        for _ in range(n):
+            step()
+        self._steps += n
+        self._acc[0] = (self._st[4] - vz0) / h
+        self._acc[1] = (self._st[5] - w0) / h
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time since construction: steps x physics_step_s (s)."""
+        return self._steps * self._h
+
+    def get_state(self) -> ChassisState:
+        """Save the whole state (PyBullet world + held inputs + measured accelerations)."""
+        sid = pb.saveState(physicsClientId=self._cid)
+        py = (self._st.copy(), list(self._inputs), list(self._acc), self._steps, self._impl.save())
+        token = ChassisState(sid, py)
+        weakref.finalize(token, _remove_state, self._cid, sid)
+        return token
+
+    def set_state(self, token: ChassisState) -> None:
+        """Restore a state saved by get_state (any number of times)."""
+        pb.restoreState(stateId=token.bullet_state, physicsClientId=self._cid)
+        st, inputs, acc, steps, impl = token.python_state
+        self._st[:] = st
+        self._inputs = list(inputs)
+        self._f_cyl[:] = inputs[:6]
+        self._acc = list(acc)
+        self._steps = steps
+        self._impl.restore(impl)
+
+    def close(self) -> None:
+        """Disconnect from PyBullet (idempotent)."""
+        if not self._closed:
+            self._closed = True
+            try:
+                pb.disconnect(physicsClientId=self._cid)
+            except pb.error:
+                pass
+
+    def __enter__(self) -> "TrackedChassis":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---------------------------------------------------------------- helpers
+    @staticmethod
+    def _index(name: str, n: int) -> int:
+        try:
+            i = int(name[name.index("[") + 1:name.index("]")])
+        except ValueError:
+            raise KeyError(f"chassis variable {name!r}: bad index") from None
+        if not 1 <= i <= n:
+            raise KeyError(f"chassis variable {name!r}: index must be 1..{n}")
+        return i - 1
+
+    def _read(self) -> None:
+        js = pb.getJointStates(self._body, self._read_joints, physicsClientId=self._cid)
+        st = self._st
+        for k in range(_N_HULL_JOINTS):
+            st[k if k < 3 else k + 3] = js[k][0]
+            st[k + 3 if k < 3 else k + 9] = js[k][1]
+
+    def _reset_hull(self, *, z0: float, q0: float, vx: float) -> None:
+        cid = self._cid
+        pb.resetJointState(self._body, JOINT_X, 0.0, vx, physicsClientId=cid)
+        pb.resetJointState(self._body, JOINT_Z, z0, 0.0, physicsClientId=cid)
+        pb.resetJointState(self._body, JOINT_PITCH, 0.0, 0.0, physicsClientId=cid)
+        for i in range(6):
+            pb.resetJointState(self._body, JOINT_WHEEL0 + i, q0, 0.0, physicsClientId=cid)
+
+
+def _remove_state(cid: int, sid: int) -> None:
+    try:
+        pb.removeState(sid, physicsClientId=cid)
+    except pb.error:
+        pass
+
+
+class _BandImpl:
+    """Per-step work of the band track: penalty contacts and tension in numba, forces to PyBullet."""
+
+    def __init__(self, ch: TrackedChassis) -> None:
+        p = ch.params
+        self.ch = ch
+        self.geo = BandGeometry(p)
+        px, pz = ch.road.profile()
+        self.px = px
+        self.pz = pz
+        self.convex = convex_vertices(px, pz)
+        self.q = np.zeros(9)
+        self.wf = np.zeros(6)
+        self.idl = np.zeros(2)
+        g = p.gravity_m_per_s2
+        wheel_load = p.hull_mass_kg * g / 6.0 + p.wheel_assembly_mass_kg * g
+        sag = wheel_load / p.band_contact_stiffness_n_per_m
+        q0 = p.static_compression_m
+        z0 = -sag + self.geo.radius[0] - p.wheel_centre_z_m - q0
+        ch._reset_hull(z0=z0, q0=q0, vx=p.speed_m_per_s)
+        pb.setJointMotorControl2(ch._body, JOINT_X, pb.VELOCITY_CONTROL, targetVelocity=p.speed_m_per_s,
+                                 force=p.drive_force_max_n, physicsClientId=ch._cid)
+        ch._read()
+        self._forces()
+        self.length0 = self.idl[0]
+        self.k_c = p.band_contact_stiffness_n_per_m
+        self.c_c = p.band_contact_damping_ns_per_m
+        self.c_span = p.band_span_damping_ns_per_m
+        self.t_per_f = p.band_tension_per_tension_force
+        self._ctrl = ch._ctrl_joints
+        self._torque = pb.TORQUE_CONTROL
+
+    def _forces(self) -> None:
+        ch = self.ch
+        p = ch.params
+        g = self.geo
+        band_forces(ch._st, ch._f_cyl, p.band_tension_per_tension_force * max(ch._inputs[6], 0.0),
+                    g.hx, g.hz0, g.radius, g.body, g.lower_run, g.ground_lever_z, self.px, self.pz, self.convex,
+                    p.band_contact_stiffness_n_per_m, p.band_contact_damping_ns_per_m, p.band_span_damping_ns_per_m,
+                    self.q, self.wf, self.idl)
+
+    def step(self) -> None:
+        ch = self.ch
+        g = self.geo
+        band_forces(ch._st, ch._f_cyl, self.t_per_f * max(ch._inputs[6], 0.0),
+                    g.hx, g.hz0, g.radius, g.body, g.lower_run, g.ground_lever_z, self.px, self.pz, self.convex,
+                    self.k_c, self.c_c, self.c_span, self.q, self.wf, self.idl)
+        pb.setJointMotorControlArray(ch._body, self._ctrl, self._torque, forces=self.q[1:].tolist(),
+                                     physicsClientId=ch._cid)
+        pb.stepSimulation(physicsClientId=ch._cid)
+        ch._read()
+
+    def wheel_contact_force(self, i: int) -> float:
+        return self.wf[i]
+
+    def tension_displacement(self) -> float:
+        return 0.5 * (self.idl[0] - self.length0)
+
+    def tension_velocity(self) -> float:
+        return 0.5 * self.idl[1]
+
+    def track_tension(self) -> float:
+        return math.nan
+
+    def save(self) -> tuple:
+        return (self.q.copy(), self.wf.copy(), self.idl.copy())
+
+    def restore(self, s: tuple) -> None:
+        self.q[:] = s[0]
+        self.wf[:] = s[1]
+        self.idl[:] = s[2]

@@ -1,0 +1,273 @@
+"""Band track: the fast track fidelity, a tensioned band around the wheels, no shoes.
+
+What it keeps (and how):
+- The band's outline: each load wheel, the idler and the sprocket as a circle (wheel
+  radius + band thickness), joined by straight spans tangent to consecutive circles
+  (front run idler -> wheel 1, spans wheel i -> wheel i+1, rear run wheel 6 -> sprocket).
+- Contact with the road as a penalty force normal to the road (stiffness and damping in
+  ChassisParameters): circles against road faces and convex road corners.
+- Bridging: a convex road corner between two circles pushes the span; the span is a
+  string under the band tension T, so it carries F = T (sin a1 + sin a2) (a1, a2 the
+  deflection angles of the two halves) plus a damping term, shared by the two ends as
+  the string geometry dictates. This is what carries the vehicle up a 200 mm step (the
+  front run acts as a ramp) where bare wheels stall.
+- Track tension as a force: T = band_tension_per_tension_force x tension.force (input);
+  the idler stays fixed in the hull, its displacement output is the one that keeps the
+  band length constant (half the change of the centre-polygon length), kinematic only.
+Not kept: tension pulling the end wheels up (the chain has it), band mass, shoe chatter,
+slack-track dynamics. Contacts are frictionless: traction is what the speed control
+supplies, applied on a horizontal line at the band's ground side (see TrackedChassis).
+
+Frames and signs: world x forward, z up; hull pitch th nose-up positive; a hull-frame point
+(hx, hz) is at world (X + hx cos th - hz sin th, Z + hx sin th + hz cos th). Suspension
+joint coordinate q is compression positive (wheel up along hull z). Generalized forces
+are returned for the joints (x, z, pitch, wheel 1..6): Q_x (N), Q_z (N), Q_pitch (N m,
+nose-up positive), Q_i (N, positive pushes the wheel up). Units SI.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from chassis.params import ChassisParameters
+
+__all__ = ["BandGeometry", "band_forces", "convex_vertices"]
+
+# circle indices: 0..5 wheels, 6 idler, 7 sprocket; the lower run, rear to front
+_LOWER_RUN = np.array([7, 5, 4, 3, 2, 1, 0, 6], dtype=np.int64)
+
+
+class BandGeometry:
+    """Hull-frame circles of the band outline (m); body index per circle (-1 = hull)."""
+
+    __slots__ = ("hx", "hz0", "radius", "body", "lower_run", "ground_lever_z")
+
+    def __init__(self, params: ChassisParameters) -> None:
+        p = params
+        t = p.shoe_thickness_m
+        self.hx = np.array(list(p.wheel_x_m) + [p.idler_x_m, p.sprocket_x_m], dtype=float)
+        self.hz0 = np.array([p.wheel_centre_z_m] * 6 + [p.idler_z_m, p.sprocket_z_m], dtype=float)
+        self.radius = np.array([p.wheel_radius_m + t] * 6
+                               + [p.idler_radius_m + t, p.sprocket_pitch_radius_m + 0.5 * t], dtype=float)
+        self.body = np.array([0, 1, 2, 3, 4, 5, -1, -1], dtype=np.int64)
+        self.lower_run = _LOWER_RUN.copy()
+        #: hull-frame z of the band's ground side (where traction acts), m
+        self.ground_lever_z = p.wheel_centre_z_m + p.static_compression_m - (p.wheel_radius_m + t)
+
+
+def convex_vertices(px: np.ndarray, pz: np.ndarray) -> np.ndarray:
+    """Flags (1/0) of the road polyline's convex (upward-pointing) corners."""
+    flags = np.zeros(len(px), dtype=np.int64)
+    for k in range(1, len(px) - 1):
+        d1x, d1z = px[k] - px[k - 1], pz[k] - pz[k - 1]
+        d2x, d2z = px[k + 1] - px[k], pz[k + 1] - pz[k]
+        cross = d1x * d2z - d1z * d2x
+        n1 = math.hypot(d1x, d1z) * math.hypot(d2x, d2z)
+        if cross < -1e-9 * n1:
+            flags[k] = 1
+    return flags
+
+
+@numba.njit(cache=True, fastmath=False)
+def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lever_z,
+                px, pz, convex, k_c, c_c, c_span, out_q, out_wheel_force, out_idler):
+    """Generalized forces of band contacts, suspension forces and traction lever (in place).
+
+    state: X, Z, th, vx, vz, w, q1..q6, qd1..qd6 (m, rad, m/s, rad/s); f_cyl: cylinder forces
+    (N, compression positive); tension: band tension T (N); hx, hz0, rad, body: circles;
+    lower_run: circle order rear -> front; ground_lever_z: hull-frame z of traction (m);
+    px, pz: road polyline (m); convex: corner flags; k_c (N/m), c_c (N s/m): penalty contact;
+    c_span (N s/m): span damping. Writes out_q[9] (x, z, pitch, wheels), out_wheel_force[6]
+    (N, magnitude of road force reaching each wheel), out_idler[2] (band-length idler
+    displacement m and velocity m/s, compression positive).
+    """
+    X = state[0]
+    Z = state[1]
+    th = state[2]
+    vx = state[3]
+    vz = state[4]
+    w = state[5]
+    c = math.cos(th)
+    s = math.sin(th)
+    ezx = -s
+    ezz = c
+    nc = hx.shape[0]
+    cx = np.empty(nc)
+    cz = np.empty(nc)
+    cvx = np.empty(nc)
+    cvz = np.empty(nc)
+    for j in range(nc):
+        hz = hz0[j]
+        b = body[j]
+        if b >= 0:
+            hz += state[6 + b]
+        rx = hx[j] * c - hz * s
+        rz = hx[j] * s + hz * c
+        cx[j] = X + rx
+        cz[j] = Z + rz
+        cvx[j] = vx - w * rz
+        cvz[j] = vz + w * rx
+        if b >= 0:
+            cvx[j] += state[12 + b] * ezx
+            cvz[j] += state[12 + b] * ezz
+    for i in range(9):
+        out_q[i] = 0.0
+    for i in range(6):
+        out_wheel_force[i] = 0.0
+        out_q[3 + i] = -f_cyl[i]
+    npts = px.shape[0]
+
+    # circles against road faces (segment interiors; the start vertex too unless convex)
+    for j in range(nc):
+        r = rad[j]
+        for k in range(npts - 1):
+            if px[k + 1] < cx[j] - r or px[k] > cx[j] + r:
+                continue
+            dx = px[k + 1] - px[k]
+            dz = pz[k + 1] - pz[k]
+            ll = dx * dx + dz * dz
+            t = ((cx[j] - px[k]) * dx + (cz[j] - pz[k]) * dz) / ll
+            if t >= 1.0 or t < 0.0 or (t == 0.0 and convex[k] == 1):
+                continue
+            inv = 1.0 / math.sqrt(ll)
+            nx = -dz * inv
+            nz = dx * inv
+            sd = (cx[j] - px[k]) * nx + (cz[j] - pz[k]) * nz
+            pen = r - sd
+            if pen <= 0.0:
+                continue
+            pen_rate = -(cvx[j] * nx + cvz[j] * nz)
+            f = k_c * pen + c_c * pen_rate
+            if f <= 0.0:
+                continue
+            _apply(f * nx, f * nz, cx[j] - r * nx, cz[j] - r * nz, body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
+
+    # convex road corners against circles and spans: the deepest component takes it
+    nl = lower_run.shape[0]
+    for k in range(1, npts - 1):
+        if convex[k] == 0:
+            continue
+        vxk = px[k]
+        vzk = pz[k]
+        best = 0.0
+        kind = -1
+        idx = -1
+        bnx = 0.0
+        bnz = 0.0
+        bs = 0.0
+        for j in range(nc):
+            r = rad[j]
+            ddx = cx[j] - vxk
+            ddz = cz[j] - vzk
+            if abs(ddx) > r or abs(ddz) > r:
+                continue
+            dist = math.sqrt(ddx * ddx + ddz * ddz)
+            pen = r - dist
+            if pen <= best or dist == 0.0:
+                continue
+            nx = ddx / dist
+            nz = ddz / dist
+            # inside the corner's normal cone, else a face contact handles it
+            if nx * (px[k] - px[k - 1]) + nz * (pz[k] - pz[k - 1]) < 0.0:
+                continue
+            if nx * (px[k + 1] - px[k]) + nz * (pz[k + 1] - pz[k]) > 0.0:
+                continue
+            best = pen
+            kind = 0
+            idx = j
+            bnx = nx
+            bnz = nz
+        for m in range(nl - 1):
+            a = lower_run[m]
+            bb = lower_run[m + 1]
+            ux = cx[bb] - cx[a]
+            uz = cz[bb] - cz[a]
+            ln = math.sqrt(ux * ux + uz * uz)
+            ux /= ln
+            uz /= ln
+            rhx = uz
+            rhz = -ux
+            sphi = (rad[a] - rad[bb]) / ln
+            cphi = math.sqrt(max(0.0, 1.0 - sphi * sphi))
+            nx = sphi * ux + cphi * rhx
+            nz = sphi * uz + cphi * rhz
+            tax = cx[a] + rad[a] * nx
+            taz = cz[a] + rad[a] * nz
+            tbx = cx[bb] + rad[bb] * nx
+            tbz = cz[bb] + rad[bb] * nz
+            sx = tbx - tax
+            sz = tbz - taz
+            sl2 = sx * sx + sz * sz
+            sp = ((vxk - tax) * sx + (vzk - taz) * sz) / sl2
+            if sp <= 0.0 or sp >= 1.0:
+                continue
+            d = -((vxk - tax) * nx + (vzk - taz) * nz)
+            if d <= best:
+                continue
+            best = d
+            kind = 1
+            idx = m
+            bnx = nx
+            bnz = nz
+            bs = sp
+        if kind == 0:
+            j = idx
+            pen_rate = -(cvx[j] * bnx + cvz[j] * bnz)
+            f = k_c * best + c_c * pen_rate
+            if f > 0.0:
+                _apply(f * bnx, f * bnz, vxk, vzk, body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
+        elif kind == 1 and tension > 0.0:
+            a = lower_run[idx]
+            bb = lower_run[idx + 1]
+            ux = cx[bb] - cx[a]
+            uz = cz[bb] - cz[a]
+            span = math.sqrt(ux * ux + uz * uz)
+            la = bs * span
+            lb = (1.0 - bs) * span
+            sa = best / math.sqrt(best * best + la * la)
+            sb = best / math.sqrt(best * best + lb * lb)
+            vnx = (1.0 - bs) * cvx[a] + bs * cvx[bb]
+            vnz = (1.0 - bs) * cvz[a] + bs * cvz[bb]
+            d_rate = vnx * bnx + vnz * bnz
+            fd = c_span * d_rate
+            fa = tension * sa + (1.0 - bs) * fd
+            fb = tension * sb + bs * fd
+            # the road pushes the band inward (-n); each end takes its share at its tangent point
+            if fa > 0.0:
+                _apply(-fa * bnx, -fa * bnz, cx[a] + rad[a] * bnx, cz[a] + rad[a] * bnz, body[a], X, Z,
+                       ezx, ezz, out_q, out_wheel_force)
+            if fb > 0.0:
+                _apply(-fb * bnx, -fb * bnz, cx[bb] + rad[bb] * bnx, cz[bb] + rad[bb] * bnz, body[bb], X, Z,
+                       ezx, ezz, out_q, out_wheel_force)
+
+    # traction: the speed control holds x; move its line of action from the centre of mass
+    # to the band's ground side (traction = -Q_x, at hull-frame z = ground_lever_z)
+    lever_z = ground_lever_z * c
+    out_q[2] += -lever_z * (-out_q[0])
+
+    # idler displacement that keeps the band length (centre polygon) constant
+    length = 0.0
+    rate = 0.0
+    loop_n = nl
+    for m in range(loop_n):
+        a = lower_run[m]
+        bb = lower_run[(m + 1) % loop_n]
+        ux = cx[bb] - cx[a]
+        uz = cz[bb] - cz[a]
+        ln = math.sqrt(ux * ux + uz * uz)
+        length += ln
+        rate += (ux * (cvx[bb] - cvx[a]) + uz * (cvz[bb] - cvz[a])) / ln
+    out_idler[0] = length
+    out_idler[1] = rate
+
+
+@numba.njit(cache=True)
+def _apply(fx, fz, pxw, pzw, b, X, Z, ezx, ezz, out_q, out_wheel_force):
+    out_q[0] += fx
+    out_q[1] += fz
+    out_q[2] += (pxw - X) * fz - (pzw - Z) * fx
+    if b >= 0:
+        out_q[3 + b] += fx * ezx + fz * ezz
+        out_wheel_force[b] += math.sqrt(fx * fx + fz * fz)
