@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from fmus.physics.interface import consistency_problems
 from fmus.physics.layout import PARAMETER_NAMES
 
 __all__ = ["CircuitParameters", "parameter_table", "TABLE1_PRECHARGE_VOLUME_M3"]
@@ -110,13 +111,7 @@ class CircuitParameters(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> "CircuitParameters":
-        problems = []
-        if self.rod_diameter >= self.bore_diameter:
-            problems.append("rod_diameter must be smaller than bore_diameter")
-        if not self.top_stop_gas_length < self.gas_chamber_length < self.stroke:
-            problems.append("need top_stop_gas_length < gas_chamber_length < stroke")
-        if self.lugre_coulomb_force > self.lugre_static_force:
-            problems.append("lugre_coulomb_force must not exceed lugre_static_force")
+        problems = consistency_problems(self.to_array())
         if problems:
             raise ValueError("; ".join(problems))
         return self
@@ -137,6 +132,11 @@ def parameter_table() -> list[dict[str, Any]]:
     rows = []
     for name in PARAMETER_NAMES:
         f = fields[name]
-        rows.append({"name": name, "default": float(f.default),
-                     "unit": f.json_schema_extra["unit"], "description": f.description})
+        row = {"name": name, "default": float(f.default), "unit": f.json_schema_extra["unit"],
+               "description": f.description}
+        for meta in f.metadata:  # annotated_types bounds: Gt, Ge, Le
+            for bound in ("gt", "ge", "le"):
+                if hasattr(meta, bound):
+                    row[bound] = float(getattr(meta, bound))
+        rows.append(row)
     return rows

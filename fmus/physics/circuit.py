@@ -189,44 +189,120 @@ def _solve_dense(a, r, n):
 
 
 @njit(cache=True)
-def _residual(s, s_old, h, par, xs, valve, pump_on, r, jac, q, want_jac):
-    """Backward-Euler residual r(s) (m3) and, if want_jac, its Jacobian dr/ds."""
-    n = L.N_NODES
-    p = np.empty(n)
-    dpds = np.empty(n)
-    for k in range(n):
-        p[k], dpds[k] = _node_pressure(k, s[k], par, xs)
-        r[k] = s[k] - s_old[k]
-    if want_jac:
-        for i in range(n):
-            for j in range(n):
-                jac[i, j] = 0.0
-            jac[i, i] = 1.0
-    ptank = par[L.P_TANK_PRESSURE]
-    for b in range(L.N_BRANCHES):
-        a, c = _branch_ends(b)
-        pa = p[a]
-        pc = p[c] if c >= 0 else ptank
-        qb, g = _branch_flow(b, pa - pc, par, valve)
-        q[b] = qb
-        r[a] += h * qb
-        if c >= 0:
-            r[c] -= h * qb
-        if want_jac:
-            jac[a, a] += h * g * dpds[a]
-            if c >= 0:
-                jac[a, c] -= h * g * dpds[c]
-                jac[c, a] -= h * g * dpds[a]
-                jac[c, c] += h * g * dpds[c]
-    if pump_on:
-        r[L.NODE_PUMP] -= h * par[L.P_PUMP_FLOW]
+def _pipe_dp(q, par):
+    return C.pipe_pressure_drop(q, par[L.P_OIL_DENSITY], par[L.P_OIL_VISCOSITY],
+                                par[L.P_PIPE_DIAMETER], par[L.P_PIPE_LENGTH],
+                                par[L.P_PIPE_LOSS_OUTFLOW], par[L.P_PIPE_LOSS_INFLOW],
+                                par[L.P_REYNOLDS_CRITICAL], par[L.P_REYNOLDS_BLEND])
 
 
 @njit(cache=True)
-def _scaled_norm(r, par, xs):
+def _chamber_flow(p_line, s_old, h, par, vol, q_guess, tol):
+    """Backward-Euler solve of one chamber for a given line pressure.
+
+    Unknown: the pipe flow q (m3/s, out of the chamber). The chamber then holds
+    s = s_old - h q at pressure p = p_line + dp(q). With S(p) = vol (1 + (p - pref)/K)
+    the equation g(q) = S(p_line + dp(q)) - s_old + h q = 0 is monotone in q and needs
+    no inversion of the pipe law (the stiff, curved part is solved here, by a safeguarded
+    scalar Newton, not by the coupled Newton). Below the cavitation pressure the chamber
+    holds p_cav with a cavity and q follows from the pipe law directly.
+    Returns (q, s_new, dq/dp_line).
+    """
+    bulk = par[L.P_OIL_BULK_MODULUS]
+    pref = par[L.P_TANK_PRESSURE]
+    pcav = par[L.P_CAVITATION_PRESSURE]
+    sp = vol / bulk  # dS/dp
+    gtol = tol * vol
+    # liquid branch first: g is monotone in q on the whole line, one root
+    lo = -math.inf
+    hi = math.inf
+    q = q_guess
+    dpdq = 1.0
+    dp = 0.0
+    for _ in range(80):
+        dp, dpdq = _pipe_dp(q, par)
+        g = vol * (1.0 + (p_line + dp - pref) / bulk) - s_old + h * q
+        if abs(g) <= gtol:
+            break
+        if g > 0.0:
+            hi = q
+        else:
+            lo = q
+        new = q - g / (sp * dpdq + h)
+        if not (lo < new < hi):
+            if lo > -math.inf and hi < math.inf:
+                new = 0.5 * (lo + hi)
+            elif lo > -math.inf:
+                new = lo + 2.0 * abs(q - lo) + 1e-9
+            else:
+                new = hi - 2.0 * abs(hi - q) - 1e-9
+        q = new
+    if p_line + dp >= pcav:
+        return q, s_old - h * q, -sp / (sp * dpdq + h)
+    # cavitating: the chamber sits at p_cav with a cavity; the pipe law alone sets q
+    q_cav, g_cav = C.pipe_flow(pcav - p_line, par[L.P_OIL_DENSITY], par[L.P_OIL_VISCOSITY],
+                               par[L.P_PIPE_DIAMETER], par[L.P_PIPE_LENGTH],
+                               par[L.P_PIPE_LOSS_OUTFLOW], par[L.P_PIPE_LOSS_INFLOW],
+                               par[L.P_REYNOLDS_CRITICAL], par[L.P_REYNOLDS_BLEND])
+    return q_cav, s_old - h * q_cav, -g_cav
+
+
+_N_OUTER = L.N_NODES - L.N_CYL  # line, pump, tension, accumulators: the coupled unknowns
+
+
+@njit(cache=True)
+def _outer_residual(s, s_old, h, par, xs, valve, pump_on, q, r, jac, want_jac):
+    """Residual (m3) of the non-chamber nodes with every chamber eliminated for p_line.
+
+    s, s_old: all node oil amounts (chambers are overwritten with their eliminated
+    solution); q: branch flows (written); r, jac: outer residual and Jacobian d r/d s.
+    """
+    tol = par[L.P_NEWTON_TOLERANCE]
+    p = np.empty(L.N_NODES)
+    dpds = np.zeros(L.N_NODES)
+    for k in range(L.N_CYL, L.N_NODES):
+        p[k], dpds[k] = _node_pressure(k, s[k], par, xs)
+        r[k - L.N_CYL] = s[k] - s_old[k]
+    if want_jac:
+        for i in range(_N_OUTER):
+            for j in range(_N_OUTER):
+                jac[i, j] = 0.0
+            jac[i, i] = 1.0
+    il = L.NODE_LINE - L.N_CYL
+    for i in range(L.N_CYL):
+        qi, si, dq = _chamber_flow(p[L.NODE_LINE], s_old[i], h, par,
+                                   _chamber_volume(par, xs[i]), q[i], tol)
+        q[i] = qi
+        s[i] = si
+        r[il] -= h * qi
+        if want_jac:
+            jac[il, il] -= h * dq * dpds[L.NODE_LINE]
+    ptank = par[L.P_TANK_PRESSURE]
+    for b in range(L.N_CYL, L.N_BRANCHES):
+        a, c = _branch_ends(b)
+        pc = p[c] if c >= 0 else ptank
+        qb, g = _branch_flow(b, p[a] - pc, par, valve)
+        q[b] = qb
+        ia = a - L.N_CYL
+        r[ia] += h * qb
+        if c >= 0:
+            r[c - L.N_CYL] -= h * qb
+        if want_jac:
+            jac[ia, ia] += h * g * dpds[a]
+            if c >= 0:
+                ic = c - L.N_CYL
+                jac[ia, ic] -= h * g * dpds[c]
+                jac[ic, ia] -= h * g * dpds[a]
+                jac[ic, ic] += h * g * dpds[c]
+    if pump_on:
+        r[L.NODE_PUMP - L.N_CYL] -= h * par[L.P_PUMP_FLOW]
+
+
+@njit(cache=True)
+def _outer_norm(r, par, xs):
     worst = 0.0
-    for k in range(L.N_NODES):
-        e = abs(r[k]) / _node_scale(k, par, xs)
+    for i in range(_N_OUTER):
+        e = abs(r[i]) / _node_scale(i + L.N_CYL, par, xs)
         if e > worst:
             worst = e
     return worst
@@ -234,41 +310,44 @@ def _scaled_norm(r, par, xs):
 
 @njit(cache=True)
 def _implicit_solve(s, h, par, xs, valve, pump_on, q):
-    """One backward-Euler step of the node oil amounts, in place. Returns True if converged."""
-    n = L.N_NODES
+    """One backward-Euler step of all node oil amounts, in place: Newton iterations or -1.
+
+    q holds the previous flows on entry (the chambers' warm start) and the new ones on exit.
+    """
     tol = par[L.P_NEWTON_TOLERANCE]
     s_old = s.copy()
-    r = np.empty(n)
-    jac = np.empty((n, n))
-    trial = np.empty(n)
-    r_trial = np.empty(n)
-    q_trial = np.empty(L.N_BRANCHES)
-    _residual(s, s_old, h, par, xs, valve, pump_on, r, jac, q, True)
-    norm = _scaled_norm(r, par, xs)
-    for _ in range(50):
+    r = np.empty(_N_OUTER)
+    jac = np.empty((_N_OUTER, _N_OUTER))
+    trial = s.copy()
+    r_trial = np.empty(_N_OUTER)
+    q_trial = q.copy()
+    _outer_residual(s, s_old, h, par, xs, valve, pump_on, q, r, jac, True)
+    norm = _outer_norm(r, par, xs)
+    for it in range(60):
         if norm <= tol:
-            return True
+            return it
         dx = -r
-        if not _solve_dense(jac, dx, n):
-            return False
+        if not _solve_dense(jac, dx, _N_OUTER):
+            return -1
         lam = 1.0
         accepted = False
-        for _ls in range(12):
-            for k in range(n):
-                trial[k] = s[k] + lam * dx[k]
-            _residual(trial, s_old, h, par, xs, valve, pump_on, r_trial, jac, q_trial, False)
-            tnorm = _scaled_norm(r_trial, par, xs)
+        for _ls in range(20):
+            for k in range(_N_OUTER):
+                trial[k + L.N_CYL] = s[k + L.N_CYL] + lam * dx[k]
+            q_trial[:] = q
+            _outer_residual(trial, s_old, h, par, xs, valve, pump_on, q_trial, r_trial, jac, False)
+            tnorm = _outer_norm(r_trial, par, xs)
             if tnorm < norm or tnorm <= tol:
                 accepted = True
                 break
             lam *= 0.5
         if not accepted:
-            return False
-        for k in range(n):
-            s[k] = trial[k]
-        _residual(s, s_old, h, par, xs, valve, pump_on, r, jac, q, True)
-        norm = _scaled_norm(r, par, xs)
-    return norm <= tol
+            return -1
+        s[:] = trial
+        q[:] = q_trial
+        _outer_residual(s, s_old, h, par, xs, valve, pump_on, q, r, jac, True)
+        norm = _outer_norm(r, par, xs)
+    return 60 if norm <= tol else -1
 
 
 @njit(cache=True)
@@ -292,8 +371,10 @@ def _substep(state, par, inputs, tau0, hs):
         elif valve[iv] > target:
             valve[iv] = max(target, valve[iv] - hs / topen)
     pump_on = inputs[L.IN_PUMP] > 0.5
-    if not _implicit_solve(s, hs, par, xs, valve, pump_on, q):
+    iters = _implicit_solve(s, hs, par, xs, valve, pump_on, q)
+    if iters < 0:
         return False
+    state[L.ST_NEWTON] += iters
     for i in range(L.N_CYL + 1):
         state[L.ST_XEND + i] = xs[i]
     state[L.ST_TANK] += hs * (q[L.BR_VALVE_B] + q[L.BR_VALVE_D] + q[L.BR_RELIEF])
@@ -333,6 +414,7 @@ def _advance(state, par, inputs, h):
             if ok:
                 break
             state[:] = saved  # stiffness or a valve snapping shut: retry in smaller pieces
+            state[L.ST_SPLITS] += 1.0
         if not ok:
             return 1
     return 0

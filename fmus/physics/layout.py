@@ -114,7 +114,9 @@ ST_TANK = ST_VALVE + 4          # net oil volume returned to the tank since star
 ST_Q = ST_TANK + 1              # branch flows of the last solve (m3/s), N_BRANCHES slots
 ST_XEND = ST_Q + N_BRANCHES     # cylinder (N_CYL) and tension displacements the node
                                 # volumes were solved at (m): the oil pressures belong to them
-N_STATE = ST_XEND + N_CYL + 1
+ST_NEWTON = ST_XEND + N_CYL + 1  # solver statistics: Newton iterations since start
+ST_SPLITS = ST_NEWTON + 1       # substeps that had to be split to converge
+N_STATE = ST_SPLITS + 1
 
 # --- outputs ----------------------------------------------------------------------
 # per cylinder block of OUT_CYL_STRIDE values, cylinder i at i * OUT_CYL_STRIDE

@@ -1,0 +1,167 @@
+"""Build ``hydropneumatic.fmu`` (FMI 2.0 co-simulation) from the Python physics.
+
+pythonfmu packs the slave and a copy of itself; this module stages the slave with the
+physics package under a content-hashed name (two builds can share a process), writes the
+manifest (parameter defaults, units, bounds from ``fmus.params``), declares the runtime
+requirements (numpy, numba) and rewrites the model description so that it declares units
+and a complete ModelStructure (pythonfmu's own fails ``fmpy validate``).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
+
+from cosim.errors import FMUError
+from fmus.params import parameter_table
+from fmus.physics.interface import INPUTS, OUTPUTS
+
+__all__ = ["build_fmu", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
+
+FMU_NAME = "hydropneumatic"
+_HERE = Path(__file__).resolve().parent
+_PHYSICS = _HERE / "physics"
+_SLAVE = _HERE / "slave" / "hydropneumatic_slave.py"
+_RUNTIME_REQUIREMENTS = "numpy\nnumba\n"
+
+# SI base-unit exponents of every unit the FMU declares (FMI 2.0 UnitDefinitions)
+UNIT_EXPONENTS: dict[str, dict[str, int]] = {
+    "1": {},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "s": {"s": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "m3": {"m": 3},
+    "m3/s": {"m": 3, "s": -1},
+    "kg/m3": {"kg": 1, "m": -3},
+    "Pa.s": {"kg": 1, "m": -1, "s": -1},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "m3/(s.Pa)": {"kg": -1, "m": 4, "s": 1},
+}
+
+
+def _physics_files() -> list[Path]:
+    return sorted(p for p in _PHYSICS.glob("*.py"))
+
+
+def source_digest() -> str:
+    """Hash of everything that defines the FMU's behaviour (physics, slave, parameters)."""
+    h = hashlib.sha256()
+    for f in [*_physics_files(), _SLAVE]:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    h.update(json.dumps(parameter_table(), sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
+    """Build the FMU into out_dir/hydropneumatic.fmu and return its path.
+
+    out_dir: build folder (created). force: rebuild even if an FMU built from the same
+    sources is already there (its digest is recorded next to it).
+    """
+    from pythonfmu.builder import FmuBuilder  # build-time only dependency
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    dest = out_dir / f"{FMU_NAME}.fmu"
+    digest = source_digest()
+    stamp = out_dir / f"{FMU_NAME}.fmu.sha256"
+    if not force and dest.exists() and stamp.exists() and stamp.read_text().strip() == digest:
+        return dest
+    pkg = f"hpphys_{digest[:12]}"
+    with tempfile.TemporaryDirectory(prefix="hpfmu_build_") as tmp:
+        stage = Path(tmp)
+        script = stage / f"hydropneumatic_slave_{digest[:12]}.py"
+        shutil.copy2(_SLAVE, script)
+        (stage / pkg).mkdir()
+        for f in _physics_files():
+            shutil.copy2(f, stage / pkg / f.name)
+        manifest = {"physics_package": pkg, "digest": digest, "parameters": parameter_table()}
+        (stage / "manifest.json").write_text(json.dumps(manifest, indent=1))
+        (stage / "requirements.txt").write_text(_RUNTIME_REQUIREMENTS)
+        tmp_fmu = stage / "out" / f"{FMU_NAME}.fmu"
+        try:
+            FmuBuilder.build_FMU(
+                script, dest=tmp_fmu,
+                project_files=[stage / pkg, stage / "manifest.json", stage / "requirements.txt"],
+                canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+                canHandleVariableCommunicationStepSize=True, needsExecutionTool=False)
+        except Exception as exc:  # pythonfmu raises bare exceptions; give them a location
+            raise FMUError(f"building {dest} failed: {exc}", path=str(dest)) from exc
+        _rewrite_model_description(tmp_fmu, dest)
+    stamp.write_text(digest + "\n")
+    return dest
+
+
+def _rewrite_model_description(src: Path, dest: Path) -> None:
+    """Copy the FMU, replacing its modelDescription.xml with the completed one."""
+    with zipfile.ZipFile(src) as zin:
+        xml = zin.read("modelDescription.xml")
+        fixed = _complete_model_description(xml)
+        tmp = dest.with_suffix(".fmu.part")
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                if item.filename == "modelDescription.xml":
+                    zout.writestr("modelDescription.xml", fixed)
+                elif not item.filename.endswith(".pyc"):
+                    zout.writestr(item, zin.read(item.filename))
+    tmp.replace(dest)
+
+
+def _complete_model_description(xml: bytes) -> bytes:
+    root = ET.fromstring(xml)
+    units: dict[str, str] = {p["name"]: p["unit"] for p in parameter_table()}
+    units.update({p.name: p.unit for p in (*INPUTS, *OUTPUTS) if p.unit})
+    units["gas_precharge_volume"] = "m3"
+
+    variables = root.find("ModelVariables")
+    index_of: dict[str, int] = {}
+    outputs, calculated = [], []
+    for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        name = sv.get("name")
+        index_of[name] = i
+        real = sv.find("Real")
+        if real is not None and name in units:
+            real.set("unit", units[name])
+        if sv.get("causality") == "output":
+            outputs.append(name)
+        elif sv.get("causality") == "calculatedParameter":
+            calculated.append(name)
+
+    used = sorted(set(units.values()))
+    defs = ET.Element("UnitDefinitions")
+    for u in used:
+        unit = ET.SubElement(defs, "Unit", name=u)
+        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in UNIT_EXPONENTS[u].items()})
+    cosim_pos = list(root).index(root.find("CoSimulation"))
+    root.insert(cosim_pos + 1, defs)
+
+    exp = root.find("DefaultExperiment")
+    if exp is None:
+        exp = ET.Element("DefaultExperiment")
+        root.insert(list(root).index(variables), exp)
+    exp.set("startTime", "0.0")
+    exp.set("stepSize", "0.001")
+
+    deps = {p.name: p.depends for p in OUTPUTS}
+    old = root.find("ModelStructure")
+    root.remove(old)
+    ms = ET.SubElement(root, "ModelStructure")
+    out_el = ET.SubElement(ms, "Outputs")
+    for name in outputs:
+        d = " ".join(str(index_of[n]) for n in deps.get(name, ()))
+        ET.SubElement(out_el, "Unknown", index=str(index_of[name]), dependencies=d,
+                      dependenciesKind=" ".join("dependent" for _ in deps.get(name, ())))
+    init_el = ET.SubElement(ms, "InitialUnknowns")
+    for name in sorted(outputs + calculated, key=lambda n: index_of[n]):
+        ET.SubElement(init_el, "Unknown", index=str(index_of[name]))
+    pretty = minidom.parseString(ET.tostring(root, encoding="UTF-8"))
+    return pretty.toprettyxml(indent="  ", encoding="UTF-8")
