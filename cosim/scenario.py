@@ -32,6 +32,7 @@ it finds with its YAML line (cosim.errors.ScenarioError), in two passes: the sch
 from __future__ import annotations
 
 import difflib
+import math
 import fnmatch
 import re
 import types
@@ -336,9 +337,8 @@ class MasterSpec(_Model):
 
     @property
     def n_steps(self) -> int:
-        """Number of macro steps; t_n = start_time_s + n * macro_step_s, the last one reaching end_time_s."""
-        span = self.end_time_s - self.start_time_s
-        return max(1, int(-(-round(span / self.macro_step_s, 9) // 1)))
+        """Number of macro steps: t_n = start_time_s + n * macro_step_s up to end_time_s, never past it."""
+        return int(math.floor((self.end_time_s - self.start_time_s) / self.macro_step_s + 1e-9))
 
 
 # ---------------------------------------------------------------- road
@@ -830,8 +830,10 @@ def check_scenario(scenario: Scenario, variables: dict[str, dict[str, VariableDe
             d = known.get(var)
             if d is None:
                 add(loc, f"{name}: " + _unknown(unit, var, known))
-            elif d.causality not in ("input", "parameter"):
+            elif d.causality != "input":
                 add(loc, f"{name} is an {d.causality}; events write inputs")
+            elif name in driven:
+                add(loc, f"{name} is driven by connections[{driven[name]}]; events write only unconnected inputs")
     for j, pat in enumerate(scenario.outputs.variables):
         for name in expand_pattern(pat):
             unit, var = split_endpoint(name)

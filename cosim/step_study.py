@@ -1,0 +1,227 @@
+"""The step-size study: accuracy and cost of each algorithm across macro steps.
+
+For each (algorithm, extrapolation, macro step) the scenario is run and compared with a
+reference run (default: ``iterative`` at the smallest macro step). The error is the
+normalised RMS of the hull's bounce acceleration (``chassis.hull.az``, m/s2) and pitch
+acceleration (``chassis.hull.pitch_acc``, rad/s2) after resampling both runs onto a
+common grid (step = the largest macro step of the study, from the start time up to the
+shorter run's end) by linear interpolation:
+
+    e_s = rms(s_run - s_ref) / rms(s_ref),   error = sqrt((e_BA^2 + e_AA^2) / 2)
+
+Also reported: EF and its deviation from the reference, the interface energy residual
+(J, sum over ports of |running total| at the end), the master's wall time (s), and the
+status: ``ok``, ``diverged`` (the run stopped: non-finite or exploding state, a unit
+error; detected by the run, never a crash of the study) or ``refused`` (the
+combination is not possible, e.g. iterative with a unit that cannot roll back).
+"""
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.errors import BadInput, RunFailed, ScenarioError
+from cosim.run import RunSummary, run_scenario
+from cosim.scenario import ALGORITHMS, EXTRAPOLATIONS, Scenario
+
+__all__ = [
+    "SIGNALS",
+    "STEPS_COLUMNS",
+    "StudyResult",
+    "normalised_rms_error",
+    "run_study",
+    "write_study",
+    "largest_step_within",
+]
+
+SIGNALS = ("chassis.hull.az", "chassis.hull.pitch_acc")
+STEPS_COLUMNS = ["algorithm", "extrapolation", "macro_step_s", "error", "error_BA", "error_AA", "ef",
+                 "ef_deviation", "energy_residual_J", "wall_time_s", "wall_time_per_step_us", "steps",
+                 "status", "message"]
+
+
+def normalised_rms_error(t_run: Sequence[float], y_run: Sequence[float], t_ref: Sequence[float],
+                         y_ref: Sequence[float], grid: np.ndarray) -> float:
+    """rms(run - ref) / rms(ref) on grid (both linearly interpolated onto it); NaN if rms(ref) = 0."""
+    a = np.interp(grid, np.asarray(t_run, float), np.asarray(y_run, float))
+    b = np.interp(grid, np.asarray(t_ref, float), np.asarray(y_ref, float))
+    den = math.sqrt(float(np.mean(b * b)))
+    if not math.isfinite(den) or den == 0.0:
+        return math.nan
+    return math.sqrt(float(np.mean((a - b) ** 2))) / den
+
+
+@dataclass
+class StudyResult:
+    """rows: one dict per case (STEPS_COLUMNS); reference: the reference run's summary."""
+
+    rows: list[dict[str, Any]]
+    reference: RunSummary
+    reference_case: dict[str, Any]
+    grid_step_s: float
+
+    def frame(self):
+        import pandas as pd
+
+        return pd.DataFrame(self.rows, columns=STEPS_COLUMNS)
+
+
+def _variant(scenario: Scenario, algorithm: str, extrapolation: str, h: float) -> Scenario:
+    over: dict[str, Any] = {"master.macro_step_s": h, "master.extrapolation": extrapolation}
+    cur = scenario.master.algorithm
+    # keep the scenario's own options when the algorithm is the same
+    over["master.algorithm"] = cur.model_dump(mode="json") if cur.type == algorithm else {"type": algorithm}
+    return scenario.with_overrides(over)
+
+
+def _one(scenario: Scenario, units_factory: Callable[[Scenario], Mapping[str, Any]] | None,
+         progress: bool) -> tuple[RunSummary | None, str, str]:
+    try:
+        s = run_scenario(scenario, None, units=units_factory(scenario) if units_factory else None,
+                         progress=progress, plots=False, keep_series=["time", *SIGNALS])
+    except ScenarioError:
+        raise
+    except BadInput as exc:  # e.g. CapabilityError: this combination cannot run
+        return None, "refused", str(exc)
+    status = "ok" if s.ok else ("interrupted" if s.status == "interrupted" else "diverged")
+    return s, status, s.message
+
+
+def run_study(
+    scenario: Scenario,
+    *,
+    macro_steps: Sequence[float],
+    algorithms: Sequence[str],
+    extrapolations: Sequence[str] = ("constant",),
+    reference: tuple[str, str, float] | None = None,
+    units_factory: Callable[[Scenario], Mapping[str, Any]] | None = None,
+    progress: bool = False,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> StudyResult:
+    """Run every case and compare it with the reference.
+
+    macro_steps: steps (s, > 0); algorithms: names in ALGORITHMS; extrapolations: names in
+    EXTRAPOLATIONS; reference: (algorithm, extrapolation, macro step) or None for
+    ('iterative', first extrapolation, smallest step); units_factory: builds fresh units
+    for a scenario (tests); on_row: called with each finished row.
+    Raises BadInput for bad arguments, RunFailed if the reference run does not finish.
+    """
+    steps = sorted({float(h) for h in macro_steps})
+    if not steps or any(not (math.isfinite(h) and h > 0) for h in steps):
+        raise BadInput(f"--macro-steps must be positive numbers of seconds, got {list(macro_steps)}")
+    for a in algorithms:
+        if a not in ALGORITHMS:
+            raise BadInput(f"--algorithms: unknown algorithm {a!r}; valid: {', '.join(ALGORITHMS)}")
+    for e in extrapolations:
+        if e not in EXTRAPOLATIONS:
+            raise BadInput(f"--extrapolations: unknown extrapolation {e!r}; valid: {', '.join(EXTRAPOLATIONS)}")
+    span = scenario.master.end_time_s - scenario.master.start_time_s
+    if steps[-1] > span:
+        raise BadInput(f"--macro-steps: {steps[-1]} s is longer than the scenario's run ({span} s)")
+    ref_case = reference or ("iterative", extrapolations[0], steps[0])
+    ref_sc = _variant(scenario, *ref_case)
+    ref, ref_status, ref_msg = _one(ref_sc, units_factory, progress)
+    if ref_status == "refused":
+        raise BadInput(f"reference run {ref_case[0]}/{ref_case[1]} at {ref_case[2]:g} s cannot run: {ref_msg}; "
+                       "pick another with --reference ALGORITHM[/EXTRAPOLATION][@STEP]")
+    if ref is None or ref_status != "ok":
+        raise RunFailed(f"reference run {ref_case[0]}/{ref_case[1]} at {ref_case[2]:g} s did not finish "
+                        f"({ref_status}): {ref_msg}")
+    grid_h = steps[-1]
+    rows = []
+    for alg in algorithms:
+        for ex in extrapolations:
+            for h in steps:
+                if (alg, ex, h) == tuple(ref_case):
+                    s, status, msg = ref, "ok", ""
+                else:
+                    s, status, msg = _one(_variant(scenario, alg, ex, h), units_factory, progress)
+                row = _row(alg, ex, h, s, status, msg, ref, scenario, grid_h)
+                rows.append(row)
+                if on_row is not None:
+                    on_row(row)
+    return StudyResult(rows=rows, reference=ref, reference_case={"algorithm": ref_case[0],
+                       "extrapolation": ref_case[1], "macro_step_s": ref_case[2]}, grid_step_s=grid_h)
+
+
+def _row(alg: str, ex: str, h: float, s: RunSummary | None, status: str, msg: str, ref: RunSummary,
+         scenario: Scenario, grid_h: float) -> dict[str, Any]:
+    row: dict[str, Any] = {c: math.nan for c in STEPS_COLUMNS}
+    row.update(algorithm=alg, extrapolation=ex, macro_step_s=h, status=status, message=msg.splitlines()[0] if msg else "")
+    if s is None:
+        row["steps"] = 0
+        return row
+    row.update(ef=s.EF, energy_residual_J=s.energy_residual_J, wall_time_s=s.wall_time_s, steps=s.steps,
+               wall_time_per_step_us=1e6 * s.wall_time_s / s.steps if s.steps else math.nan)
+    if status != "ok":
+        return row
+    row["ef_deviation"] = s.EF - ref.EF
+    t0 = scenario.master.start_time_s
+    t_end = min(s.series["time"][-1], ref.series["time"][-1])
+    grid = t0 + grid_h * np.arange(int(math.floor((t_end - t0) / grid_h + 1e-9)) + 1)
+    errs = [normalised_rms_error(s.series["time"], s.series[c], ref.series["time"], ref.series[c], grid)
+            for c in SIGNALS]
+    row["error_BA"], row["error_AA"] = errs
+    row["error"] = math.sqrt((errs[0] ** 2 + errs[1] ** 2) / 2)
+    return row
+
+
+def largest_step_within(rows: Sequence[Mapping[str, Any]], target_error: float) -> dict[tuple[str, str], float]:
+    """Per (algorithm, extrapolation): the largest macro step whose run is ok with error <= target
+    and every smaller step also within it (NaN if none)."""
+    out: dict[tuple[str, str], float] = {}
+    keys = list(dict.fromkeys((r["algorithm"], r["extrapolation"]) for r in rows))
+    for k in keys:
+        best = math.nan
+        for r in sorted((r for r in rows if (r["algorithm"], r["extrapolation"]) == k), key=lambda r: r["macro_step_s"]):
+            if r["status"] == "ok" and r["error"] <= target_error:
+                best = r["macro_step_s"]
+            else:
+                break
+        out[k] = best
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
+
+
+def write_study(result: StudyResult, out_dir: Path, *, target_error: float = 0.1) -> dict[str, Path]:
+    """Write steps.csv, steps.md (markdown table), reference.json and the two plots."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    df = result.frame()
+    files = {"csv": out_dir / "steps.csv", "markdown": out_dir / "steps.md", "reference": out_dir / "reference.json"}
+    df.to_csv(files["csv"], index=False)
+    cols = ["algorithm", "extrapolation", "macro_step_s", "error", "ef", "ef_deviation", "energy_residual_J",
+            "wall_time_s", "status"]
+    lines = [f"# Step-size study: {result.reference.scenario}", "",
+             f"Reference: {result.reference_case['algorithm']} / {result.reference_case['extrapolation']} at "
+             f"{result.reference_case['macro_step_s']:g} s (EF {_fmt(result.reference.EF)}). Error: normalised RMS of "
+             f"bounce and pitch acceleration on a {result.grid_step_s:g} s grid.", "",
+             "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in result.rows:
+        lines.append("| " + " | ".join(_fmt(r[c]) for c in cols) + " |")
+    best = largest_step_within(result.rows, target_error)
+    lines += ["", f"Largest macro step with error <= {target_error:g} (all smaller steps too):", "",
+              "| algorithm | extrapolation | macro_step_s |", "|---|---|---|"]
+    lines += [f"| {a} | {e} | {_fmt(h)} |" for (a, e), h in best.items()]
+    base = best.get(("jacobi", "constant"))
+    if base is not None and math.isfinite(base):
+        top = max((h for h in best.values() if math.isfinite(h)), default=math.nan)
+        lines += ["", f"Best / jacobi-constant step ratio at this error: {top / base:.3g}"]
+    files["markdown"].write_text("\n".join(lines) + "\n", encoding="utf-8")
+    files["reference"].write_text(json.dumps({"case": result.reference_case, "summary": result.reference.as_dict()},
+                                             indent=2) + "\n", encoding="utf-8")
+    from cosim.plots import plot_steps
+
+    for p in plot_steps(df, out_dir):
+        files[p.stem] = p
+    return files
