@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import sys
 import tempfile
 import zipfile
 from pathlib import Path
@@ -96,6 +97,13 @@ def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
                 canHandleVariableCommunicationStepSize=True, needsExecutionTool=False)
         except Exception as exc:  # pythonfmu raises bare exceptions; give them a location
             raise FMUError(f"building {dest} failed: {exc}", path=str(dest)) from exc
+        finally:
+            # pythonfmu imported the slave from the staging folder and left it on sys.path
+            # and in sys.modules; an FMU instantiated later in this process would then pick
+            # up that stale module (seen: segfault in fmi2Instantiate).
+            sys.modules.pop(script.stem, None)
+            while str(stage) in sys.path:
+                sys.path.remove(str(stage))
         _rewrite_model_description(tmp_fmu, dest)
     stamp.write_text(digest + "\n")
     return dest

@@ -1,0 +1,132 @@
+"""The built FMU: standard-conformant, self-describing, equal to the plain physics, and
+with a state that really restores."""
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+import zipfile
+
+import numpy as np
+import pytest
+
+from fmus.params import CircuitParameters
+from fmus.physics import layout as L
+from fmus.physics.circuit import Circuit
+
+CYL_X = [f"cylinder[{i}].displacement" for i in range(1, 7)]
+CYL_V = [f"cylinder[{i}].velocity" for i in range(1, 7)]
+CYL_F = [f"cylinder[{i}].force" for i in range(1, 7)]
+
+
+def test_fmpy_validate_reports_no_problem(hydro_fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(hydro_fmu)) == []
+
+
+def test_every_real_declares_a_defined_unit(hydro_fmu):
+    root = ET.fromstring(zipfile.ZipFile(hydro_fmu).read("modelDescription.xml"))
+    defined = {u.get("name") for u in root.find("UnitDefinitions")}
+    cs = root.find("CoSimulation")
+    assert cs.get("canGetAndSetFMUstate") == "true"
+    missing = []
+    for sv in root.find("ModelVariables"):
+        real = sv.find("Real")
+        if real is not None and sv.get("causality") != "local":
+            if real.get("unit") not in defined:
+                missing.append(sv.get("name"))
+    assert missing == []
+
+
+def test_force_depends_only_on_its_own_cylinder(hydro_fmu):
+    from fmpy import read_model_description
+
+    md = read_model_description(str(hydro_fmu))
+    for out in md.outputs:
+        if out.variable.name == "cylinder[3].force":
+            assert sorted(v.name for v in out.dependencies) == ["cylinder[3].displacement",
+                                                                  "cylinder[3].velocity"]
+        if out.variable.name == "tension.force":
+            assert out.dependencies == []
+
+
+def _drive(step, n_steps, h):
+    """Sine on all cylinders, different phase each, for a reproducible input history."""
+    for n in range(n_steps):
+        t = n * h
+        xs = [0.03 * math.sin(2 * math.pi * 1.3 * t + i) for i in range(6)]
+        vs = [0.03 * 2 * math.pi * 1.3 * math.cos(2 * math.pi * 1.3 * t + i) for i in range(6)]
+        yield step(t, xs, vs)
+
+
+def test_fmu_equals_plain_physics(instance):
+    """Through FMI the circuit gives bit-for-bit the forces of the plain-Python physics."""
+    inst = instance().init()
+    c = Circuit(CircuitParameters().to_array())
+    c.initialize()
+    h = 1e-3
+
+    def via_fmu(t, xs, vs):
+        inst.set(**dict(zip(CYL_X, xs)), **dict(zip(CYL_V, vs)))
+        inst.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        return inst.real(*CYL_F)
+
+    def direct(t, xs, vs):
+        for i in range(6):
+            c.set_input(L.IN_X + i, xs[i])
+            c.set_input(L.IN_V + i, vs[i])
+        c.step(h)
+        return [float(c.outputs()[i * L.OUT_CYL_STRIDE + L.OC_FORCE]) for i in range(6)]
+
+    a = np.array(list(_drive(via_fmu, 300, h)))
+    b = np.array(list(_drive(direct, 300, h)))
+    assert np.array_equal(a, b)
+
+
+def test_get_set_fmu_state_replays_bit_identically(instance):
+    inst = instance().init()
+    h = 1e-3
+    names = CYL_F + ["line.pressure", "oil.volume_total"] + [f"cylinder[{i}].p_oil" for i in range(1, 7)]
+
+    def step(t, xs, vs):
+        inst.set(**dict(zip(CYL_X, xs)), **dict(zip(CYL_V, vs)))
+        inst.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        return inst.real(*names)
+
+    list(_drive(step, 150, h))
+    state = inst.fmu.getFMUstate()
+    blob = inst.fmu.serializeFMUstate(state)
+    first = [step(0.15 + n * h, [0.01] * 6, [0.2 - 0.001 * n] * 6) for n in range(150)]
+    inst.fmu.setFMUstate(state)
+    second = [step(0.15 + n * h, [0.01] * 6, [0.2 - 0.001 * n] * 6) for n in range(150)]
+    assert first == second
+    inst.fmu.setFMUstate(inst.fmu.deSerializeFMUstate(blob))
+    third = [step(0.15 + n * h, [0.01] * 6, [0.2 - 0.001 * n] * 6) for n in range(150)]
+    assert third == first
+    inst.fmu.freeFMUstate(state)
+
+
+def test_parameters_reach_the_physics(instance):
+    """Setting gas_chamber_length through FMI changes V0 and the static gas force exactly
+    as the polytropic law predicts for that length."""
+    length = 0.04
+    inst = instance().init(gas_chamber_length=length)
+    a1 = math.pi / 4 * 0.06**2
+    (v0,) = inst.real("gas_precharge_volume")
+    assert v0 == pytest.approx(a1 * length, rel=1e-12)
+    x = 0.02
+    inst.set(**{n: x for n in CYL_X})
+    for n in range(20):
+        inst.fmu.doStep(currentCommunicationPoint=n * 1e-3, communicationStepSize=1e-3)
+    p_gas, p_oil = inst.real("cylinder[1].p_gas", "cylinder[1].p_oil")
+    assert p_gas == pytest.approx(801325.0 * (length / (length - x)) ** 1.3, rel=1e-12)
+
+
+def test_invalid_parameters_fail_initialisation(instance):
+    from fmpy.fmi1 import FMICallException
+
+    inst = instance()
+    inst.fmu.enterInitializationMode()
+    inst.set(rod_diameter=0.07)
+    with pytest.raises(FMICallException):
+        inst.fmu.exitInitializationMode()
