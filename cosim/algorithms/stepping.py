@@ -1,0 +1,206 @@
+"""Stepping algorithms: how one macro step [t_n, t_n + h] is taken (times in s).
+
+* :class:`Jacobi`: every unit steps from inputs extrapolated from outputs at t_n and
+  before; the units are independent within a step.
+* :class:`GaussSeidel`: units step one after another in ``order``; a later unit's
+  inputs use the outputs an earlier unit has just produced at t_n+1.
+* :class:`Iterative`: fixed point on each macro step. The units are saved, stepped
+  (first from jacobi inputs), then restored and stepped again with inputs from the
+  latest iterate of the outputs at t_n+1, until successive iterates of every connected
+  output agree within ``abs_tol + rel_tol * |y|`` or ``max_iterations`` is reached.
+  ``relaxation`` (0 < w <= 1) blends iterates: y <- y_prev + w (y_new - y_prev). Needs
+  every unit to roll back (:class:`cosim.errors.CapabilityError` otherwise).
+
+An algorithm acts through the master's core (:class:`cosim.master.Core`): ``advance``
+sets a unit's inputs and steps it, ``read`` fetches its outputs, ``publish`` makes them
+the sample at t_n+1 (fresh for later units), ``push_iterate`` replaces that sample.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from cosim.errors import BadInput
+
+if TYPE_CHECKING:
+    from cosim.master import Core
+
+__all__ = ["Algorithm", "Jacobi", "GaussSeidel", "Iterative", "make_algorithm", "ALGORITHMS"]
+
+
+class Algorithm:
+    """Base of the stepping algorithms."""
+
+    name = "base"
+    requires_rollback = False
+
+    def bind(self, core: "Core") -> None:
+        """Resolve names against the units once, before the first step."""
+
+    def do_step(self, core: "Core", n: int, t: float, h: float) -> None:  # pragma: no cover
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        return {"name": self.name}
+
+
+@dataclass
+class Jacobi(Algorithm):
+    """All units step in parallel from extrapolated inputs."""
+
+    name = "jacobi"
+
+    def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
+        advance, read = core.advance, core.read
+        nu = core.n_units
+        for u in range(nu):
+            advance(u, t, h)
+        outs = [read(u) for u in range(nu)]
+        for u in range(nu):
+            core.publish(u, outs[u])
+        core.end_macro_step()
+
+
+@dataclass
+class GaussSeidel(Algorithm):
+    """Units step in sequence; ``order`` lists unit names (default: as given to System)."""
+
+    order: Sequence[str] | None = None
+    name = "gauss-seidel"
+    _seq: list[int] = field(default_factory=list, repr=False)
+
+    def bind(self, core: "Core") -> None:
+        if self.order is None:
+            self._seq = list(range(core.n_units))
+            return
+        names = list(self.order)
+        known = core.unit_names
+        unknown = [x for x in names if x not in known]
+        if unknown or sorted(names) != sorted(known):
+            raise BadInput(
+                f"gauss-seidel order {names} must list each unit exactly once: {', '.join(known)}",
+                field="algorithm.order",
+            )
+        self._seq = [known.index(x) for x in names]
+
+    def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
+        advance, read, publish = core.advance, core.read, core.publish
+        for u in self._seq:
+            advance(u, t, h)
+            publish(u, read(u))
+        core.end_macro_step()
+
+    def describe(self) -> dict:
+        return {"name": self.name, "order": [*self.order] if self.order else None}
+
+
+@dataclass
+class Iterative(Algorithm):
+    """Fixed-point iteration per macro step with rollback of every unit.
+
+    rel_tol / abs_tol: convergence on successive output iterates (abs_tol in the
+    outputs' SI units); max_iterations: cap on unit re-steps per macro step (>= 2);
+    relaxation: 0 < w <= 1.
+    """
+
+    rel_tol: float = 1e-9
+    abs_tol: float = 1e-12
+    max_iterations: int = 10
+    relaxation: float = 1.0
+    name = "iterative"
+    requires_rollback = True
+    iterations_total: int = field(default=0, repr=False)
+    iterations_max: int = field(default=0, repr=False)
+    not_converged_steps: int = field(default=0, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.relaxation <= 1.0):
+            raise BadInput(f"iterative relaxation {self.relaxation} must be in (0, 1]", field="algorithm.relaxation")
+        if self.max_iterations < 2:
+            raise BadInput(f"iterative max_iterations {self.max_iterations} must be >= 2", field="algorithm.max_iterations")
+        if self.rel_tol < 0 or self.abs_tol < 0:
+            raise BadInput("iterative tolerances must be >= 0", field="algorithm.rel_tol")
+
+    def bind(self, core: "Core") -> None:
+        self.iterations_total = self.iterations_max = self.not_converged_steps = 0
+
+    def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
+        nu = core.n_units
+        units = core.units
+        advance, read = core.advance, core.read
+        watch = core.connected_outputs  # per unit: indices of outputs that feed inputs
+        tokens = [units[u].save_state() for u in range(nu)]
+        try:
+            for u in range(nu):
+                advance(u, t, h)
+            prev = [read(u) for u in range(nu)]
+            if core.refresh:
+                core.refresh_outputs(prev)
+            for u in range(nu):
+                core.publish(u, prev[u])
+            w = self.relaxation
+            rtol, atol = self.rel_tol, self.abs_tol
+            k = 1
+            converged = False
+            while k < self.max_iterations:
+                for u in range(nu):
+                    units[u].restore_state(tokens[u])
+                for u in range(nu):
+                    advance(u, t, h)
+                new = [read(u) for u in range(nu)]
+                if core.refresh:
+                    core.refresh_outputs(new)
+                k += 1
+                converged = True
+                for u in range(nu):
+                    pu, nw = prev[u], new[u]
+                    for i in watch[u]:
+                        if abs(nw[i] - pu[i]) > atol + rtol * abs(nw[i]):
+                            converged = False
+                            break
+                    if not converged:
+                        break
+                if w != 1.0 and not converged and k < self.max_iterations:
+                    for u in range(nu):
+                        pu, nw = prev[u], new[u]
+                        for i in watch[u]:
+                            nw[i] = pu[i] + w * (nw[i] - pu[i])
+                for u in range(nu):
+                    core.push_iterate(u, new[u])
+                prev = new
+                if converged:
+                    break
+        finally:
+            for u in range(nu):
+                core.free_state(u, tokens[u])
+        self.iterations_total += k
+        self.iterations_max = max(self.iterations_max, k)
+        if not converged:
+            self.not_converged_steps += 1
+        core.end_macro_step()
+
+    def describe(self) -> dict:
+        return {
+            "name": self.name,
+            "rel_tol": self.rel_tol,
+            "abs_tol": self.abs_tol,
+            "max_iterations": self.max_iterations,
+            "relaxation": self.relaxation,
+            "iterations_total": self.iterations_total,
+            "iterations_max": self.iterations_max,
+            "not_converged_steps": self.not_converged_steps,
+        }
+
+
+ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "iterative": Iterative}
+
+
+def make_algorithm(spec: str | Algorithm) -> Algorithm:
+    """An algorithm from its name (``jacobi``, ``gauss-seidel``, ``iterative``) or instance."""
+    if isinstance(spec, Algorithm):
+        return spec
+    try:
+        return ALGORITHMS[spec]()
+    except KeyError:
+        raise BadInput(f"algorithm {spec!r} is not one of {', '.join(ALGORITHMS)}", field="algorithm") from None

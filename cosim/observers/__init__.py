@@ -1,0 +1,17 @@
+"""Read-only observers: recorder, ride metrics (EF), breakdown events, interface energy."""
+from cosim.observers.base import Observer
+from cosim.observers.breakdown import Breakdowns
+from cosim.observers.energy import InterfaceEnergy
+from cosim.observers.recorder import MemoryRecorder, Recorder, read_recording
+from cosim.observers.ride import RideMetrics, crest_factor
+
+__all__ = [
+    "Breakdowns",
+    "InterfaceEnergy",
+    "MemoryRecorder",
+    "Observer",
+    "Recorder",
+    "RideMetrics",
+    "crest_factor",
+    "read_recording",
+]

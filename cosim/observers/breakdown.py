@@ -1,0 +1,70 @@
+"""Suspension-breakdown events from the hydraulic FMU's ``cylinder[i].end_stop`` outputs.
+
+end_stop is +1 at the top stop (positive breakdown: the wheel has compressed the
+cylinder fully), -1 at the bottom stop (negative breakdown: full extension), 0 free.
+An event is one stay at a stop: which cylinder (1 = front), which stop, when it was
+entered and left (s; ``end_s`` None if still there at the end), and its duration.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from cosim.observers.base import Observer, column_index
+
+__all__ = ["Breakdowns"]
+
+
+class Breakdowns(Observer):
+    """Watches ``unit.cylinder[i].end_stop`` for i in ``cylinders``.
+
+    unit: the hydraulic unit's name; cylinders: cylinder numbers; pattern: variable
+    name with ``{i}``. ``events`` lists dicts: cylinder, stop ("top"/"bottom"), value
+    (+1/-1), start_s, end_s, duration_s.
+    """
+
+    def __init__(self, *, unit: str = "hydraulics", cylinders=range(1, 7), pattern: str = "cylinder[{i}].end_stop") -> None:
+        self.unit = unit
+        self.cylinders = list(cylinders)
+        self.pattern = pattern
+        self.events: list[dict[str, Any]] = []
+        self._idx: list[int] = []
+        self._state: list[int] = []
+        self._open: list[dict | None] = []
+        self._t = 0.0
+
+    def start(self, info: Any) -> None:
+        self._idx = [
+            column_index(info.columns, f"{self.unit}.{self.pattern.format(i=i)}", "Breakdowns") for i in self.cylinders
+        ]
+        self._state = [0] * len(self._idx)
+        self._open = [None] * len(self._idx)
+        self.events = []
+
+    def observe(self, n: int, t: float, row: list[Any]) -> None:
+        self._t = t
+        st = self._state
+        for k, i in enumerate(self._idx):
+            v = int(row[i])
+            if v != st[k]:
+                ev = self._open[k]
+                if ev is not None:
+                    ev["end_s"] = t
+                    ev["duration_s"] = t - ev["start_s"]
+                    self._open[k] = None
+                if v != 0:
+                    ev = {
+                        "cylinder": self.cylinders[k],
+                        "stop": "top" if v > 0 else "bottom",
+                        "value": 1 if v > 0 else -1,
+                        "start_s": t,
+                        "end_s": None,
+                        "duration_s": None,
+                    }
+                    self.events.append(ev)
+                    self._open[k] = ev
+                st[k] = v
+
+    def finish(self, result: Any) -> None:
+        for ev in self._open:
+            if ev is not None:
+                ev["duration_s"] = self._t - ev["start_s"]

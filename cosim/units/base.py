@@ -1,0 +1,140 @@
+"""The unit interface: what the master needs from anything it co-simulates.
+
+A unit is one simulator (an FMU, the PyBullet chassis, a scripted test model) seen
+through named variables. Times are in seconds; variable values are SI (the unit string
+in :class:`VariableInfo` says which). Signs are the unit's own; connections carry
+gain/offset where two units disagree.
+
+The master calls, in order: ``variables()``, ``setup(t0)``, ``set()`` of start values,
+``initialize()``, then per macro step ``set()`` / ``step(t, h)`` / ``get()``, and finally
+``terminate()``. For speed it asks each unit once for a compiled getter/setter
+(:meth:`UnitBase.make_getter` / :meth:`UnitBase.make_setter`) and calls those every step;
+the defaults fall back on ``get``/``set`` so a unit only has to implement the protocol.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Literal, Protocol, runtime_checkable
+
+__all__ = [
+    "Causality",
+    "Value",
+    "VarType",
+    "VariableInfo",
+    "Unit",
+    "UnitBase",
+]
+
+Causality = Literal["input", "output", "parameter", "local", "independent", "calculatedParameter", "structuralParameter"]
+VarType = Literal["Real", "Integer", "Boolean"]
+Value = float | int | bool
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    """One variable of a unit.
+
+    name: the unit's own name for it (FMI structured names allowed, e.g. ``cylinder[1].force``);
+    causality: ``input`` / ``output`` / ``parameter`` / ...; type: ``Real`` / ``Integer`` /
+    ``Boolean``; unit: SI unit string (``N``, ``m/s``; ``None`` when not declared);
+    start: start value if declared.
+    """
+
+    name: str
+    causality: str
+    type: str = "Real"
+    unit: str | None = None
+    description: str = ""
+    start: Value | None = None
+
+
+@runtime_checkable
+class Unit(Protocol):
+    """What the master requires of a unit (see docs/architecture.md, "Unit interface")."""
+
+    name: str
+    can_rollback: bool
+
+    def variables(self) -> dict[str, VariableInfo]: ...
+
+    def setup(self, start_time: float) -> None: ...
+
+    def initialize(self) -> None: ...
+
+    def set(self, values: dict[str, Value]) -> None: ...
+
+    def get(self, names: list[str]) -> list[Value]: ...
+
+    def step(self, t: float, h: float) -> None: ...
+
+    def save_state(self) -> object: ...
+
+    def restore_state(self, s: object) -> None: ...
+
+    def terminate(self) -> None: ...
+
+
+class UnitBase(ABC):
+    """Convenience base: implements the optional fast paths on top of get/set.
+
+    Subclasses implement the abstract methods; ``free_state`` is optional (a token
+    from ``save_state`` that is no longer needed, e.g. an fmi2FMUstate to free).
+    """
+
+    name: str
+    can_rollback: bool = False
+
+    @abstractmethod
+    def variables(self) -> dict[str, VariableInfo]:
+        """All variables by name."""
+
+    def setup(self, start_time: float) -> None:
+        """Prepare to start at ``start_time`` (s); parameters may still be set after this."""
+
+    def initialize(self) -> None:
+        """Finish initialisation; after this only inputs may be set."""
+
+    @abstractmethod
+    def set(self, values: dict[str, Value]) -> None:
+        """Set inputs (or, before ``initialize``, parameters) by name."""
+
+    @abstractmethod
+    def get(self, names: list[str]) -> list[Value]:
+        """Values of the named variables, in the same order."""
+
+    @abstractmethod
+    def step(self, t: float, h: float) -> None:
+        """Advance from ``t`` to ``t + h`` (s); raise UnitError on discard or failure."""
+
+    def save_state(self) -> object:
+        """A token restoring the full current state (only when ``can_rollback``)."""
+        raise NotImplementedError(f"unit {self.name!r} cannot save its state")
+
+    def restore_state(self, s: object) -> None:
+        """Return to the state saved in token ``s``."""
+        raise NotImplementedError(f"unit {self.name!r} cannot restore a state")
+
+    def free_state(self, s: object) -> None:
+        """Release a state token (default: nothing to release)."""
+
+    def terminate(self) -> None:
+        """End the simulation and release resources; idempotent."""
+
+    # --- fast paths (override for speed) -------------------------------------------
+    def make_getter(self, names: Sequence[str]) -> Callable[[], list[Value]]:
+        """A callable returning the current values of ``names`` as a new list."""
+        names = list(names)
+        get = self.get
+        return lambda: get(names)
+
+    def make_setter(self, names: Sequence[str]) -> Callable[[Sequence[Value]], None]:
+        """A callable setting ``names`` to a sequence of values in the same order."""
+        names = list(names)
+        set_ = self.set
+
+        def setter(values: Sequence[Value]) -> None:
+            set_(dict(zip(names, values)))
+
+        return setter
