@@ -67,10 +67,12 @@ def run_case(case_id: str, data: dict[str, Any], runner: CaseRunner) -> dict[str
     """Run one case (on a worker, or in process); never raises for the case's own errors.
 
     Returns {case_id, status ('ok' or the error), summary (dict or None), wall_time_s
-    (s, around the runner call), files (relative path -> bytes written by the runner)}.
+    and cpu_time_s (s, around the runner call, this process), worker_pid, files
+    (relative path -> bytes written by the runner)}.
     """
     tmp = Path(tempfile.mkdtemp(prefix=f"cosim-sweep-{case_id[:40]}-"))
     t0 = time.perf_counter()
+    c0 = time.process_time()
     files: dict[str, bytes] = {}
     try:
         try:
@@ -85,12 +87,14 @@ def run_case(case_id: str, data: dict[str, Any], runner: CaseRunner) -> dict[str
             status = _one_line(exc)
             files["error.txt"] = traceback.format_exc().encode()
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - c0
         for p in sorted(tmp.rglob("*")):
             if p.is_file():
                 files[str(p.relative_to(tmp))] = p.read_bytes()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return {"case_id": case_id, "status": status, "summary": summary, "wall_time_s": wall, "files": files}
+    return {"case_id": case_id, "status": status, "summary": summary, "wall_time_s": wall, "cpu_time_s": cpu,
+            "worker_pid": os.getpid(), "files": files}
 
 
 def local_client(workers: int | None = None, **cluster_kwargs: Any):

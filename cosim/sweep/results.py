@@ -149,6 +149,8 @@ class ResultStore:
             "values": _jsonable(case.values),
             "status": result["status"],
             "wall_time_s": result["wall_time_s"],
+            "cpu_time_s": result.get("cpu_time_s"),
+            "worker_pid": result.get("worker_pid"),
             "summary": _jsonable(result.get("summary")),
         }
         (folder / "case.json").write_text(json.dumps(record, indent=2))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import time
 
 import pytest
 import yaml
@@ -139,9 +140,20 @@ def test_a_worker_that_dies_has_its_case_retried(tmp_path, dask_client):
     cases = cases[:1]
     out = _sweep(tmp_path, die_once_runner, cases, spec, dask_client)
     (row,) = out.rows
-    assert row["status"] == "ok"
+    assert row["status"] == "ok", row
     dead_pid = int(marker.read_text())
     summary = json.loads((tmp_path / "out" / "cases" / row["case"] / "case.json").read_text())["summary"]
     assert summary["pid"] != dead_pid  # a second process ran it
-    with pytest.raises(ProcessLookupError):
-        os.kill(dead_pid, 0)  # the first one is gone
+    deadline = time.monotonic() + 20.0
+    while _alive(dead_pid) and time.monotonic() < deadline:
+        time.sleep(0.1)  # the nanny may not have reaped it yet on a busy machine
+    assert not _alive(dead_pid)  # the first one is gone
+
+
+def _alive(pid: int) -> bool:
+    """True if the process exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
