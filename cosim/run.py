@@ -211,7 +211,8 @@ def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
 class DivergenceWatch:
     """Stops the run (UnitError) when a state turns non-finite or the hull explodes.
 
-    Checks every numeric column for NaN/inf (one sum per row) and |hull.az| against
+    Checks every numeric column that is finite at the start for NaN/inf (one sum per
+    row) and |hull.az| against
     max_abs_bounce_acc_m_per_s2, |hull.pitch| against max_abs_pitch_rad.
     """
 
@@ -235,6 +236,8 @@ class DivergenceWatch:
                 self._watch.append((info.columns.index(name), lim, name))
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
+        if n == 0:  # columns undefined from the start (e.g. track.tension of the band: NaN) are not states
+            self._num = [i for i in self._num if math.isfinite(row[i])]
         s = 0.0
         for i in self._num:
             s += row[i]
@@ -369,7 +372,7 @@ def run_scenario(
     """
     from cosim.connections import Connection
     from cosim.master import Event, Master, System
-    from cosim.algorithms.correction import EnergyCorrection
+    from cosim.algorithms.correction import EnergyCorrection, find_power_ports
     from cosim.observers import Breakdowns, InterfaceEnergy, MemoryRecorder, Recorder, RideMetrics
 
     out = Path(out_dir) if out_dir is not None else None
@@ -405,7 +408,16 @@ def run_scenario(
         if progress:
             obs.append(_Progress(scenario.display_name))
         m = scenario.master
-        correction = EnergyCorrection(sign=_SUSPENSION_PORT_SIGN, apply=m.energy_correction)
+        ports = find_power_ports(system.connections, system.variables, sign=_SUSPENSION_PORT_SIGN)
+        if m.energy_correction and not ports:
+            loc = ("master", "energy_correction")
+            raise ScenarioError(scenario.source.path, [Problem(
+                _fmt_loc(loc), "no force/velocity port among the connections (a force in N into a unit paired "
+                "with a velocity in m/s out of it, same cylinder/tension prefix); the correction needs one",
+                scenario.source.line(loc))])
+        # with the correction off the same bookkeeping still measures the energy residual
+        correction = EnergyCorrection(ports=ports, sign=_SUSPENSION_PORT_SIGN, apply=m.energy_correction) \
+            if ports else None
         master = Master(system, macro_step=m.macro_step_s, algorithm=_algorithm(scenario),
                         start_time=m.start_time_s, extrapolation=m.extrapolation, correction=correction,
                         observers=obs, events=events, substeps=_substeps(scenario))
