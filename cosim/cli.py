@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "cosim.commands.steps",
     "cosim.commands.schema",
     "cosim.commands.sweep",
+    "cosim.commands.compare",
 ]
 
 

@@ -81,7 +81,8 @@ def run_case(case_id: str, data: dict[str, Any], runner: CaseRunner) -> dict[str
             # a runner may report a failed run in its summary instead of raising
             own = summary.get("status")
             if own not in (None, "ok", "completed", "finished"):
-                status = str(own)
+                msg = " | ".join(str(summary.get("message") or "").split("\n")).strip()
+                status = f"{own}: {msg}" if msg else str(own)
         except Exception as exc:  # a case's failure is data for the sweep, not a crash of it
             summary = None
             status = _one_line(exc)

@@ -1,0 +1,58 @@
+"""`cosim compare [--results DIR] [--out docs/paper-comparison.md] [--notes FILE]`.
+
+Generates the comparison with the paper (cosim.paper_comparison) from the results of
+the three shipped sweeps: DIR/pipe-diameter, DIR/pipe-length, DIR/gas-chamber-length
+(each written by `cosim sweep scenarios/sweeps/<name>.yaml --out DIR/<name>`), or the
+folders given one by one. --notes: a YAML file of statement key -> explanation (why we
+disagree, which run shows it), merged into the document.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from cosim.errors import BadInput
+
+__all__ = ["register", "run"]
+
+SWEEP_NAMES = {"diameter": "pipe-diameter", "length": "pipe-length", "chamber": "gas-chamber-length"}
+
+
+def register(subparsers: Any) -> None:
+    """Add the `compare` sub-command."""
+    p = subparsers.add_parser("compare", help="generate docs/paper-comparison.md from sweep results",
+                              description=__doc__.splitlines()[0])
+    p.add_argument("--results", type=Path, default=Path("sweeps"),
+                   help="folder holding pipe-diameter/, pipe-length/, gas-chamber-length/ (default: sweeps)")
+    for key, name in SWEEP_NAMES.items():
+        p.add_argument(f"--{key}", type=Path, default=None, help=f"the {name} sweep's folder (default: RESULTS/{name})")
+    p.add_argument("--out", type=Path, default=Path("docs/paper-comparison.md"), help="markdown file to write")
+    p.add_argument("--figures", type=Path, default=None, help="figure folder (default: next to --out, its stem)")
+    p.add_argument("--notes", type=Path, default=None, help="YAML: statement key -> explanation; 'preamble' key too")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the document; return 0 (1 if no sweep had results)."""
+    from cosim.paper_comparison import generate
+
+    dirs = {k: getattr(args, k) or args.results / name for k, name in SWEEP_NAMES.items()}
+    notes: dict[str, str] = {}
+    if args.notes is not None:
+        try:
+            loaded = yaml.safe_load(args.notes.read_text()) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            raise BadInput(f"--notes {args.notes}: {exc}") from None
+        if not isinstance(loaded, dict):
+            raise BadInput(f"--notes {args.notes}: a mapping of statement key -> text")
+        notes = {str(k): str(v).strip() for k, v in loaded.items()}
+    preamble = notes.pop("preamble", "")
+    path, verdicts = generate(dirs, out_md=args.out, fig_dir=args.figures, notes=notes, preamble=preamble)
+    with_data = [v for v in verdicts if v.agrees is not None]
+    print(f"cosim compare: {sum(v.agrees is True for v in with_data)} of {len(with_data)} statements with data "
+          f"agree; wrote {path}", file=sys.stderr)
+    return 0 if with_data else 1

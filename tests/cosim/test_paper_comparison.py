@@ -1,0 +1,117 @@
+"""The paper-comparison generator against the paper's own statements (domain-notes
+section 6): synthetic sweep results built to satisfy each statement must be judged
+"agrees", and results built to contradict them "disagrees"; the document and the
+figures like Figs. 12-16 are written."""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.paper_comparison import CHAMBER, DIAMETER, LENGTH, generate
+from cosim.sweep.results import csv_columns
+
+T = np.linspace(0.0, 20.0, 401)
+
+
+def _write(folder: Path, param: str, rows: list[dict], series: dict | None = None) -> None:
+    folder.mkdir(parents=True)
+    cols = csv_columns([param])
+    with (folder / "sweep.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        for r in rows:
+            case = f"{r['scenario']}__{r[param]!r}"
+            w.writerow({param: repr(r[param]), "scenario": r["scenario"], "EF": repr(r["EF"]),
+                        "peak_bounce_acc": repr(r.get("acc", 1.0)), "breakdowns": json.dumps(r.get("bd", [])),
+                        "wall_time_s": "1.0", "status": r.get("status", "ok"), "case": case})
+            if series and (r["scenario"], r[param]) in series:
+                (folder / "cases" / case).mkdir(parents=True)
+                pd.DataFrame({"time": T, **series[(r["scenario"], r[param])]}).to_parquet(
+                    folder / "cases" / case / "timeseries.parquet")
+
+
+def _flow(q_peak: float) -> dict:
+    return {f"hydraulics.cylinder[{i}].oil_flow": q_peak * np.sin(T) for i in range(1, 7)} | {
+        "chassis.hull.az": np.sin(3 * T), "chassis.hull.pitch_acc": np.cos(2 * T)}
+
+
+def _paperlike(root: Path, *, ef15=(21.25, 11.34), flows=(1e-5, 8e-5, 9e-5), bd40=4, length_rise=0.5,
+               step_factor=0.6) -> dict:
+    ds = [0.0015, 0.003, 0.0045, 0.006, 0.0075, 0.009, 0.012]
+    shape = {0.0015: 1.0, 0.003: 0.45, 0.0045: 0.2, 0.006: 0.0, 0.0075: 0.02, 0.009: 0.04, 0.012: 0.06}
+    rows, series = [], {}
+    for b, e15 in zip(("trapezoid", "step"), ef15):
+        base = 6.0 if b == "trapezoid" else 6.0 * step_factor
+        for d in ds:
+            rows.append({"scenario": b, DIAMETER: d, "EF": base + (e15 - base) * shape[d]})
+        for d, q in zip((0.0015, 0.006, 0.012), flows):
+            series[(b, d)] = _flow(q)
+    _write(root / "pipe-diameter", DIAMETER, rows, series)
+    rows = []
+    for b in ("trapezoid", "step"):
+        base = 6.0 if b == "trapezoid" else 6.0 * step_factor
+        for l in (0.1, 0.5, 1.0, 1.5, 2.0):
+            rows.append({"scenario": b, LENGTH: l, "EF": base + length_rise * (l - 0.1) / 1.9})
+    _write(root / "pipe-length", LENGTH, rows)
+    rows = []
+    ef_L = {0.04: 14.0, 0.05: 8.0, 0.06: 7.0, 0.07: 6.5, 0.08: 6.0, 0.085: 6.1, 0.09: 6.6, 0.1: 8.0, 0.11: 11.0}
+    for b in ("trapezoid", "step"):
+        for L, ef in ef_L.items():
+            r = {"scenario": b, CHAMBER: L, "EF": ef if b == "trapezoid" else ef * step_factor}
+            if b == "trapezoid" and L == 0.04:
+                r["bd"] = [{"cylinder": bd40, "stop": "top", "value": 1, "start_s": 12.0}]
+                r["acc"] = 4.2
+            if b == "trapezoid" and L == 0.11:
+                r["bd"] = [{"cylinder": c, "stop": "bottom", "value": -1, "start_s": 13.0} for c in (5, 6)]
+            rows.append(r)
+    es = {f"hydraulics.cylinder[{i}].end_stop": np.where((T > 12) & (T < 12.3) & (i == 4), 1, 0) for i in range(1, 7)}
+    _write(root / "gas-chamber-length", CHAMBER, rows,
+           {("trapezoid", 0.04): {**es, "chassis.hull.az": np.sin(T)}, ("trapezoid", 0.11): es,
+            ("trapezoid", 0.085): {"chassis.hull.az": np.sin(T)}})
+    return {"diameter": root / "pipe-diameter", "length": root / "pipe-length", "chamber": root / "gas-chamber-length"}
+
+
+def test_results_shaped_like_the_paper_agree_everywhere(tmp_path):
+    dirs = _paperlike(tmp_path / "res")
+    md, verdicts = generate(dirs, out_md=tmp_path / "docs" / "paper-comparison.md",
+                            notes={"d15_trapezoid": "a note that must appear"})
+    bad = [(v.key, v.ours) for v in verdicts if v.agrees is not True]
+    assert not bad
+    text = md.read_text()
+    assert "21.25" in text and "11.34" in text  # the paper's numbers stand beside ours
+    assert "a note that must appear" in text
+    figs = sorted(p.name for p in (tmp_path / "docs" / "paper-comparison").iterdir())
+    assert figs == ["fig12-pipe-diameter.png", "fig13-oil-flow.png", "fig14-pipe-length.png",
+                    "fig15-gas-chamber-length.png", "fig16-breakdowns.png"]
+    assert "](paper-comparison/fig12-pipe-diameter.png)" in text
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "disagree"),
+    [
+        ({"ef15": (10.0, 11.34)}, {"d15_trapezoid"}),  # 10 vs 21.25 is outside 30 %
+        ({"flows": (8e-5, 8e-5, 9e-5)}, {"flow_trapezoid", "flow_step"}),
+        ({"bd40": 2}, {"breakdown_40"}),
+        ({"length_rise": 1.5}, {"length_trapezoid", "length_step"}),
+        ({"step_factor": 1.3}, {"step_smoother"}),
+    ],
+)
+def test_results_contradicting_a_statement_are_flagged(tmp_path, kwargs, disagree):
+    dirs = _paperlike(tmp_path / "res", **kwargs)
+    _, verdicts = generate(dirs, out_md=tmp_path / "pc.md", figures=False)
+    got = {v.key for v in verdicts if v.agrees is False}
+    assert disagree <= got
+    if "step_factor" not in kwargs:
+        assert got == disagree
+
+
+def test_missing_sweeps_say_no_data(tmp_path):
+    md, verdicts = generate({"diameter": tmp_path / "nope", "length": tmp_path / "nope2",
+                             "chamber": tmp_path / "nope3"}, out_md=tmp_path / "pc.md")
+    assert all(v.agrees is None for v in verdicts)
+    assert "no sweep.csv" in md.read_text()
