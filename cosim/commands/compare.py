@@ -26,8 +26,8 @@ def register(subparsers: Any) -> None:
     """Add the `compare` sub-command."""
     p = subparsers.add_parser("compare", help="generate docs/paper-comparison.md from sweep results",
                               description=__doc__.splitlines()[0])
-    p.add_argument("--results", type=Path, default=Path("sweeps"),
-                   help="folder holding pipe-diameter/, pipe-length/, gas-chamber-length/ (default: sweeps)")
+    p.add_argument("--results", type=Path, default=Path("runs/sweeps"),
+                   help="folder holding pipe-diameter/, pipe-length/, gas-chamber-length/ (default: runs/sweeps)")
     for key, name in SWEEP_NAMES.items():
         p.add_argument(f"--{key}", type=Path, default=None, help=f"the {name} sweep's folder (default: RESULTS/{name})")
     p.add_argument("--out", type=Path, default=Path("docs/paper-comparison.md"), help="markdown file to write")

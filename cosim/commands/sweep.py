@@ -28,7 +28,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser("sweep", help="run a parameter sweep (locally or on a Dask cluster)",
                               description=__doc__.splitlines()[0])
     p.add_argument("sweep", type=Path, help="sweep file (YAML), see scenarios/sweeps/")
-    p.add_argument("--out", type=Path, default=None, help="result folder (default: sweeps/<sweep file stem>)")
+    p.add_argument("--out", type=Path, default=None, help="result folder (default: runs/sweeps/<sweep file stem>)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="existing Dask scheduler, e.g. tcp://host:8786 (its workers are used as they are)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
@@ -96,11 +96,13 @@ def run(args: argparse.Namespace) -> int:
 
         cases = prepare_cases(cases, where=where)
 
-    out = args.out or Path("sweeps") / args.sweep.stem
+    out = args.out or Path("runs") / "sweeps" / args.sweep.stem
     print(f"cosim sweep: {len(cases)} case(s) -> {out}", file=sys.stderr)
+    if args.resume or not (Path(out) / "sweep.csv").exists():
+        Path(out).mkdir(parents=True, exist_ok=True)
+        (Path(out) / "sweep.yaml").write_text(args.sweep.read_text())  # what produced these results
     outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
                         workers=args.workers, resume=args.resume, progress=not args.no_progress)
-    (Path(out) / "sweep.yaml").write_text(args.sweep.read_text())
     plot_sweep(out, spec.swept_paths())
     if outcome.skipped:
         print(f"cosim sweep: {len(outcome.skipped)} case(s) already done, skipped", file=sys.stderr)

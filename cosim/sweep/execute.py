@@ -171,7 +171,7 @@ def run_sweep(
                 if on_row is not None:
                     on_row(row)
                 bar.update(1)
-                bar.set_postfix_str(f"{case.case_id}: {row['status'][:40]}")
+                bar.set_postfix_str(f"last: {case.case_id} {'ok' if row['status'] == 'ok' else 'FAILED'}")
     finally:
         if own_client:
             cluster = getattr(client, "cluster", None)

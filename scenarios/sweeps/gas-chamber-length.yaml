@@ -1,6 +1,6 @@
 # EF against the pneumatic (gas) chamber length L = V0 / A1 (paper section 5.3.3,
 # Figs. 15-16): d = 6 mm, l = 0.5 m, both barriers. Values in metres.
-# Run: cosim sweep scenarios/sweeps/gas-chamber-length.yaml --out sweeps/gas-chamber-length
+# Run: cosim sweep scenarios/sweeps/gas-chamber-length.yaml --out runs/sweeps/gas-chamber-length
 description: Gas chamber length L = 40..110 mm (d = 6 mm, l = 0.5 m), trapezoid and step barriers
 scenarios:
   trapezoid: ../trapezoid.yaml

@@ -1,6 +1,6 @@
 # EF against the damping pipe diameter d (paper section 5.3.1, Figs. 12-13):
 # l = 0.5 m, L = 85 mm, both barriers. Values in metres.
-# Run: cosim sweep scenarios/sweeps/pipe-diameter.yaml --out sweeps/pipe-diameter
+# Run: cosim sweep scenarios/sweeps/pipe-diameter.yaml --out runs/sweeps/pipe-diameter
 description: Damping pipe diameter d = 1.5..12 mm (l = 0.5 m, L = 85 mm), trapezoid and step barriers
 scenarios:
   trapezoid: ../trapezoid.yaml

@@ -1,6 +1,6 @@
 # EF against the damping pipe length l (paper section 5.3.2, Fig. 14):
 # d = 6 mm, L = 85 mm, both barriers. Values in metres.
-# Run: cosim sweep scenarios/sweeps/pipe-length.yaml --out sweeps/pipe-length
+# Run: cosim sweep scenarios/sweeps/pipe-length.yaml --out runs/sweeps/pipe-length
 description: Damping pipe length l = 0.1..2 m (d = 6 mm, L = 85 mm), trapezoid and step barriers
 scenarios:
   trapezoid: ../trapezoid.yaml
