@@ -107,7 +107,8 @@ class TrackedChassis:
         cid = self._cid
         pb.setGravity(0, 0, -p.gravity_m_per_s2, physicsClientId=cid)
         pb.setPhysicsEngineParameter(fixedTimeStep=self._h, numSolverIterations=p.solver_iterations,
-                                     numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid)
+                                     numSubSteps=0, deterministicOverlappingPairs=1, erp=p.constraint_erp,
+                                     physicsClientId=cid)
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="chassis_")
         try:
             with os.fdopen(fd, "w") as f:
@@ -139,6 +140,9 @@ class TrackedChassis:
             self._impl = ChainImpl(self)
         self._read()
         self._z0 = self._st[1]
+        self._static_forces = _static_cylinder_forces(self)
+        self._inputs[:6] = self._static_forces
+        self._f_cyl[:] = self._static_forces
         self._closed = False
 
     # ---------------------------------------------------------------- API
@@ -198,6 +202,16 @@ class TrackedChassis:
         self._steps += n
         self._acc[0] = (self._st[4] - vz0) / h
         self._acc[1] = (self._st[5] - w0) / h
+
+    def static_cylinder_forces(self) -> list[float]:
+        """Cylinder forces (N, compression positive) that hold the hull at rest where it starts.
+
+        Each wheel carries its share of the hull weight, hull_mass g / 6, plus the pull of
+        the track tension at its wheel (band formula, T from the initial tension.force;
+        the end wheels take ~T sin(run angle)). These are the default inputs: a run-in with
+        a suspension that gives these forces at static_compression_m starts in equilibrium.
+        """
+        return list(self._static_forces)
 
     @property
     def time_s(self) -> float:
@@ -263,6 +277,21 @@ class TrackedChassis:
         pb.resetJointState(self._body, JOINT_PITCH, 0.0, 0.0, physicsClientId=cid)
         for i in range(6):
             pb.resetJointState(self._body, JOINT_WHEEL0 + i, q0, 0.0, physicsClientId=cid)
+
+
+def _static_cylinder_forces(ch: TrackedChassis) -> list[float]:
+    p = ch.params
+    geo = BandGeometry(p)
+    q = np.zeros(9)
+    wf = np.zeros(6)
+    idl = np.zeros(2)
+    no_road_x = np.array([-1e3, 1e3])
+    no_road_z = np.array([-1e2, -1e2])
+    band_forces(ch._st, np.zeros(6), p.band_tension_per_tension_force * ch._inputs[6], geo.hx, geo.hz0,
+                geo.radius, geo.body, geo.lower_run, geo.ground_lever_z, no_road_x, no_road_z,
+                np.zeros(2, dtype=np.int64), 0.0, 0.0, 0.0, q, wf, idl)
+    share = p.hull_mass_kg * p.gravity_m_per_s2 / 6.0
+    return [share + float(q[3 + i]) for i in range(6)]
 
 
 def _remove_state(cid: int, sid: int) -> None:

@@ -14,6 +14,7 @@ positive (wheel moves up into the hull), zero at the gas pre-charge volume.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -49,7 +50,11 @@ class ChassisParameters(BaseModel):
         -0.16, description="hard extension limit of the suspension joint (compression positive); beyond the "
         "FMU's end stops (155 mm stroke split into L and 155 mm - L), only a safety limit")
     wheel_travel_max_m: float = Field(
-        0.16, description="hard compression limit: the wheel top meets the hull frame here; never passed")
+        0.16, description="hard compression limit (joint limit); the hull frame is hull_frame_clearance_m beyond")
+    hull_frame_clearance_m: float = Field(
+        0.01, gt=0, description="gap between the wheel top at the hard compression limit and the hull frame: "
+        "PyBullet's limit constraint lets a wheel hitting it at ~2 m/s overshoot by ~4 mm, so the wheel still "
+        "never reaches the hull")
     static_compression_m: float = Field(
         0.0022,
         description="cylinder compression at the initial static equilibrium; the hull is placed so every wheel "
@@ -98,8 +103,6 @@ class ChassisParameters(BaseModel):
     drive_force_max_n: float = Field(
         5.0e4, gt=0, description="force limit of the speed control (band: hull x velocity motor); "
         "far above what the obstacles need so the speed is held")
-    sprocket_torque_max_nm: float = Field(
-        2.0e4, gt=0, description="torque limit of the sprocket speed control (chain)")
 
     # --- simulation ------------------------------------------------------------------------
     gravity_m_per_s2: float = Field(9.81, gt=0)
@@ -107,9 +110,18 @@ class ChassisParameters(BaseModel):
                                   "hold together at 1 ms, not at 2 ms without substeps)")
     solver_iterations: int = Field(10, ge=1, description="constraint solver iterations (chain: 10 is the fastest "
                                    "setting that holds the chain; band has no PyBullet contacts)")
+    constraint_erp: float = Field(0.8, gt=0, le=1, description="error reduction of joint constraints (chain "
+                                  "hinges, joint limits) per step; PyBullet's default 0.2 lets the chain stretch "
+                                  "~2 mm per hinge under tension (idler out by 9 cm), 0.8 keeps it to ~0.2 mm")
     chain_link_max_force_n: float = Field(
         1.0e6, gt=0, description="max force of the constraints closing the chain between segments "
         "(PyBullet's default 500 N tears the track open)")
+    chain_shoe_shape: Literal["box", "capsule"] = Field(
+        "box", description="collision shape of a shoe: a plate (box) or a rod across the track (capsule, fewer "
+        "contact points)")
+    chain_maximal_coordinates: bool = Field(
+        False, description="each shoe a separate rigid body (maximal coordinates) joined by constraints, "
+        "instead of multibody segments")
     chain_segments: int = Field(12, ge=1, description="number of multibody segments the chain is cut into "
                                 "(joined by point-to-point constraints; faster than one long chain)")
 

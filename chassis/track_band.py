@@ -14,8 +14,11 @@ What it keeps (and how):
 - Track tension as a force: T = band_tension_per_tension_force x tension.force (input);
   the idler stays fixed in the hull, its displacement output is the one that keeps the
   band length constant (half the change of the centre-polygon length), kinematic only.
-Not kept: tension pulling the end wheels up (the chain has it), band mass, shoe chatter,
-slack-track dynamics. Contacts are frictionless: traction is what the speed control
+- Tension on the wheels: a wheel the band wraps from below is pulled towards its two
+  neighbours with T (the end wheels up towards idler and sprocket); the hull takes the
+  reaction at idler and sprocket. This loads the suspension by ~2 T sin(run angle), as
+  the chain does.
+Not kept: band mass, shoe chatter, slack-track dynamics (the tension is set, not solved). Contacts are frictionless: traction is what the speed control
 supplies, applied on a horizontal line at the band's ground side (see TrackedChassis).
 
 Frames and signs: world x forward, z up; hull pitch th nose-up positive; a hull-frame point
@@ -241,6 +244,32 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
             if fb > 0.0:
                 _apply(-fb * bnx, -fb * bnz, cx[bb] + rad[bb] * bnx, cz[bb] + rad[bb] * bnz, body[bb], X, Z,
                        ezx, ezz, out_q, out_wheel_force)
+
+    # tension: the band wrapped under a wheel pulls it towards both neighbours (up into the
+    # hull at the end wheels); the hull takes the reaction at the idler and the sprocket. A wheel
+    # the band would leave (net pull pointing down) gets nothing.
+    if tension > 0.0:
+        for m in range(1, nl - 1):
+            j = lower_run[m]
+            a = lower_run[m - 1]
+            bb = lower_run[m + 1]
+            dax = cx[a] - cx[j]
+            daz = cz[a] - cz[j]
+            dbx = cx[bb] - cx[j]
+            dbz = cz[bb] - cz[j]
+            la = math.sqrt(dax * dax + daz * daz)
+            lb = math.sqrt(dbx * dbx + dbz * dbz)
+            fx = tension * (dax / la + dbx / lb)
+            fz = tension * (daz / la + dbz / lb)
+            if fx * ezx + fz * ezz <= 0.0:
+                continue
+            _apply(fx, fz, cx[j], cz[j], body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
+            # the same band pulls the hull-mounted ends it runs to (idler / sprocket) or, for an
+            # inner wheel, the neighbours' share is already in their own balance
+            if body[a] < 0:
+                _apply(-tension * dax / la, -tension * daz / la, cx[a], cz[a], -1, X, Z, ezx, ezz, out_q, out_wheel_force)
+            if body[bb] < 0:
+                _apply(-tension * dbx / lb, -tension * dbz / lb, cx[bb], cz[bb], -1, X, Z, ezx, ezz, out_q, out_wheel_force)
 
     # traction: the speed control holds x; move its line of action from the centre of mass
     # to the band's ground side (traction = -Q_x, at hull-frame z = ground_lever_z)

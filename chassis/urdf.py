@@ -16,7 +16,8 @@ import math
 
 from chassis.params import ChassisParameters
 
-__all__ = ["JOINT_X", "JOINT_Z", "JOINT_PITCH", "JOINT_WHEEL0", "JOINT_IDLER", "JOINT_SPROCKET", "hull_urdf"]
+__all__ = ["JOINT_X", "JOINT_Z", "JOINT_PITCH", "JOINT_WHEEL0", "JOINT_IDLER", "JOINT_SPROCKET", "IDLER_TRAVEL_M",
+           "SPHERE_OFFSET_Y_M", "hull_urdf", "sprocket_tooth_radius"]
 
 JOINT_X = 0
 JOINT_Z = 1
@@ -93,16 +94,19 @@ def hull_urdf(params: ChassisParameters, *, chain: bool) -> str:
         ms = p.sprocket_mass_kg
         rp = p.sprocket_pitch_radius_m
         is_ = 0.5 * ms * rp**2
-        shapes = [_twin(rp - 0.5 * p.shoe_thickness_m)]
+        # the shoes' middles (chords between hinges on the pitch circle) rest on the core
+        core = rp * math.cos(math.pi / p.sprocket_teeth) - 0.5 * p.shoe_thickness_m
+        shapes = [_twin(core)]
         r_tooth = sprocket_tooth_radius(p)
         for k in range(p.sprocket_teeth):
             a = 2.0 * math.pi * k / p.sprocket_teeth
             shapes.append(_twin(r_tooth, x=rp * math.cos(a), z=rp * math.sin(a)))
-        parts.append(f'<link name="sprocket">{_inertial(ms, is_, is_, is_)}{"".join(shapes)}</link>')
+        body = "\n".join(shapes)
+        parts.append(f'<link name="sprocket">{_inertial(ms, is_, is_, is_)}{body}</link>')
         parts.append(_joint("sprocket", "continuous", "hull", "sprocket", (p.sprocket_x_m, 0.0, p.sprocket_z_m),
                             (0, 1, 0), None))
     parts.append("</robot>")
-    return "".join(parts)
+    return "\n".join(parts)
 
 
 def sprocket_tooth_radius(params: ChassisParameters) -> float:
