@@ -9,7 +9,7 @@ import os
 import time
 from pathlib import Path
 
-__all__ = ["base_scenario", "analytic_ef", "echo_runner", "fail_on_3mm_runner", "die_once_runner", "stamp_runner"]
+__all__ = ["base_scenario", "always_die_on_3mm_runner", "analytic_ef", "echo_runner", "fail_on_3mm_runner", "die_once_runner", "stamp_runner"]
 
 
 def analytic_ef(d: float, length: float) -> float:
@@ -72,3 +72,10 @@ def base_scenario() -> dict:
     import copy
 
     return copy.deepcopy(_BASE)
+
+
+def always_die_on_3mm_runner(data: dict, out_dir: Path) -> dict:
+    """Kills its worker every time for d = 3 mm, else like echo_runner."""
+    if _params(data)["pipe_diameter"] == 0.003:
+        os._exit(17)
+    return echo_runner(data, out_dir)
