@@ -9,6 +9,8 @@ shorter run's end) by linear interpolation:
 
     e_s = rms(s_run - s_ref) / rms(s_ref),   error = sqrt((e_BA^2 + e_AA^2) / 2)
 
+(a signal the reference does not excite, rms < 1e-9, is left out of the mean).
+
 Also reported: EF and its deviation from the reference, the interface energy residual
 (J, sum over ports of |running total| at the end), the master's wall time (s), and the
 status: ``ok``, ``diverged`` (the run stopped: non-finite or exploding state, a unit
@@ -41,6 +43,7 @@ __all__ = [
 ]
 
 SIGNALS = ("chassis.hull.az", "chassis.hull.pitch_acc")
+_SIGNAL_FLOOR = 1e-9
 STEPS_COLUMNS = ["algorithm", "extrapolation", "macro_step_s", "error", "error_BA", "error_AA", "ef",
                  "ef_deviation", "energy_residual_J", "wall_time_s", "wall_time_per_step_us", "steps",
                  "status", "message"]
@@ -48,11 +51,15 @@ STEPS_COLUMNS = ["algorithm", "extrapolation", "macro_step_s", "error", "error_B
 
 def normalised_rms_error(t_run: Sequence[float], y_run: Sequence[float], t_ref: Sequence[float],
                          y_ref: Sequence[float], grid: np.ndarray) -> float:
-    """rms(run - ref) / rms(ref) on grid (both linearly interpolated onto it); NaN if rms(ref) = 0."""
+    """rms(run - ref) / rms(ref) on grid (both linearly interpolated onto it).
+
+    NaN when the reference signal is numerically zero (rms below 1e-9 in its SI unit):
+    a signal the run does not excite carries no accuracy information.
+    """
     a = np.interp(grid, np.asarray(t_run, float), np.asarray(y_run, float))
     b = np.interp(grid, np.asarray(t_ref, float), np.asarray(y_ref, float))
     den = math.sqrt(float(np.mean(b * b)))
-    if not math.isfinite(den) or den == 0.0:
+    if not math.isfinite(den) or den < _SIGNAL_FLOOR:
         return math.nan
     return math.sqrt(float(np.mean((a - b) ** 2))) / den
 
@@ -168,7 +175,8 @@ def _row(alg: str, ex: str, h: float, s: RunSummary | None, status: str, msg: st
     errs = [normalised_rms_error(s.series["time"], s.series[c], ref.series["time"], ref.series[c], grid)
             for c in SIGNALS]
     row["error_BA"], row["error_AA"] = errs
-    row["error"] = math.sqrt((errs[0] ** 2 + errs[1] ** 2) / 2)
+    finite = [e for e in errs if math.isfinite(e)]
+    row["error"] = math.sqrt(sum(e * e for e in finite) / len(finite)) if finite else math.nan
     return row
 
 

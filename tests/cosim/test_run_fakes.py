@@ -34,7 +34,7 @@ class FakeHydraulics(UnitBase):
     can_rollback = True
 
     def __init__(self, *, name: str = "hydraulics", k: float = K, c: float = 0.0, tension_force: float = 12000.0,
-                 top_stop_m: float = 0.08) -> None:
+                 top_stop_m: float = 0.08, x0_m: Sequence[float] = (X_STATIC,) * 6) -> None:
         self.name = name
         self.k, self.c, self.tension = k, c, tension_force
         self.f0 = MASS * G / 6 - k * X_STATIC
@@ -43,9 +43,9 @@ class FakeHydraulics(UnitBase):
         self.params = {"pipe_diameter": 0.006, "pipe_length": 0.5, "gas_chamber_length": 0.085}
         vs = {}
         for i in range(1, 7):
-            for v, u in (("displacement", "m"), ("velocity", "m/s")):
-                vs[f"cylinder[{i}].{v}"] = VariableInfo(f"cylinder[{i}].{v}", "input", "Real", u, start=0.0)
-                self.inp[f"cylinder[{i}].{v}"] = 0.0
+            for v, u, x0 in (("displacement", "m", x0_m[i - 1]), ("velocity", "m/s", 0.0)):
+                vs[f"cylinder[{i}].{v}"] = VariableInfo(f"cylinder[{i}].{v}", "input", "Real", u, start=x0)
+                self.inp[f"cylinder[{i}].{v}"] = x0
             for v, u in (("force", "N"), ("p_gas", "Pa"), ("p_oil", "Pa"), ("oil_flow", "m3/s")):
                 vs[f"cylinder[{i}].{v}"] = VariableInfo(f"cylinder[{i}].{v}", "output", "Real", u)
             vs[f"cylinder[{i}].end_stop"] = VariableInfo(f"cylinder[{i}].end_stop", "output", "Integer", None)
@@ -191,12 +191,18 @@ class FakeChassis(UnitBase):
 
 
 def fake_units(scenario=None, *, c: float = 0.0, k: float = K, z0_m: float = 0.0, pitch0_rad: float = 0.0,
-               fail_at_time_s: float | None = None, road: Road | None = None) -> dict[str, UnitBase]:
+               fail_at_time_s: float | None = None, road: Road | None = None, dt_max_s: float = 1e-4,
+               can_rollback: bool = True) -> dict[str, UnitBase]:
     """Fresh fake units; the road and speed come from the scenario when given."""
     speed = scenario.speed_kmh / 3.6 if scenario is not None else 1 / 3.6
     if road is None and scenario is not None:
         road = scenario.road.to_chassis_road()
-    return {"hydraulics": FakeHydraulics(k=k, c=c),
-            "chassis": FakeChassis(road=road, speed_m_per_s=speed, z0_m=z0_m, pitch0_rad=pitch0_rad,
-                                   fail_at_time_s=fail_at_time_s)}
+    # start values of the hydraulics' inputs consistent with the hull's initial state
+    x0 = [X_STATIC - z0_m - a * pitch0_rad for a in WHEEL_X]
+    units = {"hydraulics": FakeHydraulics(k=k, c=c, x0_m=x0),
+             "chassis": FakeChassis(road=road, speed_m_per_s=speed, z0_m=z0_m, pitch0_rad=pitch0_rad,
+                                    fail_at_time_s=fail_at_time_s, dt_max_s=dt_max_s)}
+    if not can_rollback:
+        units["chassis"].can_rollback = False
+    return units
 
