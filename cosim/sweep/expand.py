@@ -2,10 +2,10 @@
 
 Dotted paths address the scenario's data as loaded from YAML: mapping keys, and
 integer segments for list items. A path must exist in the base scenario (the base
-states the nominal value the sweep departs from), except that its last segment may
-name a key a ``known_keys`` hook vouches for (e.g. an FMU parameter the base leaves at
-its default). A bad path is rejected with the valid choices at the level where it
-went wrong. Values are copied in as given (SI units, whatever the field takes).
+states the nominal value the sweep departs from), except where a ``known_keys`` hook
+vouches for a missing key (a schema field or an FMU parameter the base leaves at its
+default; missing mappings on the way are created). A bad path is rejected with the
+valid choices at the level where it went wrong. Values are copied in as given (SI units, whatever the field takes).
 """
 from __future__ import annotations
 
@@ -95,27 +95,34 @@ def _check(data: Mapping[str, Any], path: str, known_keys: KnownKeys | None) -> 
         try:
             node = _step(node, seg, here)
         except _BadPath as exc:
-            last = i == len(segs) - 1
-            if last and isinstance(node, Mapping) and known_keys is not None:
+            if isinstance(node, Mapping) and known_keys is not None:
                 extra = sorted(set(known_keys(data, tuple(segs[:i]))))
                 if seg in extra:
-                    return
+                    node = {}  # a field the base leaves at its default: created when set
+                    continue
                 if extra:
                     choices = sorted({*map(str, node), *extra})
                     raise ValueError(
-                        f"no {seg!r} under {here}; valid choices there: {', '.join(choices)}"
+                        f"no {seg!r} under {here or 'the scenario top level'}; valid choices there: {', '.join(choices)}"
                     ) from None
             raise ValueError(exc.message) from None
 
 
 def set_path(data: dict[str, Any], path: str, value: Any) -> None:
-    """Set dotted ``path`` in ``data`` in place (the parent must exist)."""
+    """Set dotted ``path`` in ``data`` in place, creating missing mappings on the way."""
     segs = path.split(".")
-    parent: Any = get_path(data, ".".join(segs[:-1])) if len(segs) > 1 else data
-    if isinstance(parent, list):
-        parent[int(segs[-1])] = value
+    node: Any = data
+    for seg in segs[:-1]:
+        if isinstance(node, list):
+            node = node[int(seg)]
+        else:
+            if not isinstance(node.get(seg), (dict, list)):
+                node[seg] = {}
+            node = node[seg]
+    if isinstance(node, list):
+        node[int(segs[-1])] = value
     else:
-        parent[segs[-1]] = value
+        node[segs[-1]] = value
 
 
 def format_value(value: Any) -> str:

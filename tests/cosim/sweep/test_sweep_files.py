@@ -37,3 +37,18 @@ def test_shipped_sweep_matches_the_papers_grid(name, param, values, fixed):
         for c in mine:
             for k, v in fixed.items():
                 assert get_path(c.data, P + k) == pytest.approx(v, rel=1e-12)
+
+
+def test_a_field_the_base_omits_is_created_when_the_schema_has_it():
+    from cosim.errors import ScenarioError
+    from cosim.sweep import expand, parse_sweep
+
+    base = {"master": {"end_time_s": 1.0}, "road": {"type": "step"}}  # no units section at all
+    spec = parse_sweep("scenarios: {s: s.yaml}\ngrid: {units.hydraulics.parameters.pipe_length: [0.1, 2.0]}\n")
+    cases = prepare_cases(expand(spec, {"s": base}, known_keys=scenario_known_keys), where="w")
+    assert [get_path(c.data, P + "pipe_length") for c in cases] == [0.1, 2.0]
+    bad = parse_sweep("scenarios: {s: s.yaml}\ngrid: {units.hydraulics.parameters.pipe_lenght: [0.1]}\n")
+    with pytest.raises(ScenarioError) as info:
+        expand(bad, {"s": base}, known_keys=scenario_known_keys)
+    msg = info.value.problems[0].message
+    assert "pipe_lenght" in msg and "pipe_length" in msg and "gas_chamber_length" in msg  # FMU parameter names offered
