@@ -220,8 +220,9 @@ class TrackedChassis:
 
     def get_state(self) -> ChassisState:
         """Save the whole state (PyBullet world + held inputs + measured accelerations)."""
+        impl = self._impl.save()  # before saveState: the chain drops its contact caches here
         sid = pb.saveState(physicsClientId=self._cid)
-        py = (self._st.copy(), list(self._inputs), list(self._acc), self._steps, self._impl.save())
+        py = (self._st.copy(), list(self._inputs), list(self._acc), self._steps, impl)
         token = ChassisState(sid, py)
         weakref.finalize(token, _remove_state, self._cid, sid)
         return token

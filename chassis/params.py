@@ -117,11 +117,11 @@ class ChassisParameters(BaseModel):
         1.0e6, gt=0, description="max force of the constraints closing the chain between segments "
         "(PyBullet's default 500 N tears the track open)")
     chain_shoe_shape: Literal["box", "capsule"] = Field(
-        "box", description="collision shape of a shoe: a plate (box) or a rod across the track (capsule, fewer "
-        "contact points)")
+        "capsule", description="collision shape of a shoe: a rod across the track (capsule: 2 road contact "
+        "points, ~2.5x faster) or a plate (box: 4 points)")
     chain_maximal_coordinates: bool = Field(
-        False, description="each shoe a separate rigid body (maximal coordinates) joined by constraints, "
-        "instead of multibody segments")
+        True, description="each shoe a separate rigid body (maximal coordinates) joined by hinge constraints "
+        "(~2x faster than multibody segments: contacts on rigid bodies are cheaper)")
     chain_segments: int = Field(12, ge=1, description="number of multibody segments the chain is cut into "
                                 "(joined by point-to-point constraints; faster than one long chain)")
 

@@ -278,7 +278,8 @@ class ChainImpl:
             for j in range(-1, m - 1):
                 pb.setCollisionFilterGroupMask(sb, j, _SHOE, _GROUND | _WHEEL, physicsClientId=cid)
                 pb.changeDynamics(sb, j, lateralFriction=p.track_friction, restitution=0.0, linearDamping=0.0,
-                                  angularDamping=0.0, physicsClientId=cid)
+                                  angularDamping=0.0, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
+                                  physicsClientId=cid)
             self.segments.append((sb, m))
         # close the chain between segments: two point-to-point constraints = a hinge about y
         self.links: list[int] = []
@@ -296,6 +297,7 @@ class ChainImpl:
         self._ctrl = [JOINT_PITCH] + list(range(JOINT_WHEEL0, JOINT_IDLER + 1))
         self._torque = pb.TORQUE_CONTROL
         self._js: tuple = ()
+        self._flush_contacts()  # fixes the colliders' order once (see _flush_contacts)
         self._read_all()
 
     def _build_road(self) -> None:
@@ -408,11 +410,30 @@ class ChainImpl:
         a = np.array(out)
         return a[:, [0, 2]]
 
+    def _flush_contacts(self) -> None:
+        """Drop every cached contact (and its warm-start impulse) by re-registering the colliders.
+
+        restoreState does not save contact manifolds, so a replay would start with the newer
+        ones; doing this on both branches (before save, after restore) makes them equal. The
+        colliders are re-added in one fixed order, which saveState/restoreState rely on.
+        """
+        cid = self.cid
+        body = self.ch._body
+        for j in list(range(JOINT_WHEEL0, JOINT_WHEEL0 + 6)) + [JOINT_IDLER, JOINT_SPROCKET]:
+            pb.setCollisionFilterGroupMask(body, j, _WHEEL, _SHOE, physicsClientId=cid)
+        for sb, m in self.segments:
+            for j in range(-1, m - 1):
+                pb.setCollisionFilterGroupMask(sb, j, _SHOE, _GROUND | _WHEEL, physicsClientId=cid)
+        for g in self.ground_parts:
+            pb.setCollisionFilterGroupMask(g, -1, _GROUND, _SHOE, physicsClientId=cid)
+
     def save(self) -> tuple:
+        self._flush_contacts()
         return (self._js,)
 
     def restore(self, s: tuple) -> None:
         self._js = s[0]
+        self._flush_contacts()
 
 
 def _chain_velocities(hinges: list[tuple[float, float]], v: float) -> tuple[list[tuple[float, float]], list[float]]:
