@@ -339,10 +339,43 @@ def _mark(a: bool | None) -> str:
     return {True: "yes", False: "**no**", None: "no data"}[a]
 
 
+def check_table(folder: str | Path) -> list[str]:
+    """Markdown table of a check sweep's rows (every status): its swept columns,
+    scenario, EF, peak bounce acceleration, breakdown count, wall time, status."""
+    import csv
+
+    path = Path(folder) / "sweep.csv"
+    if not path.exists():
+        return [f"`{folder}`: no sweep.csv"]
+    with path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        rows = list(reader)
+        header = reader.fieldnames or []
+    params = header[: header.index("scenario")]
+    cols = [*params, "scenario", "EF", "peak_bounce_acc", "breakdowns", "wall_time_s", "status"]
+    out = ["| " + " | ".join(c.split(".")[-1] for c in cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        cells = []
+        for c in cols:
+            v = r.get(c, "")
+            if c == "breakdowns":
+                try:
+                    v = str(len(json.loads(v or "[]")))
+                except json.JSONDecodeError:
+                    pass
+            elif c in ("EF", "peak_bounce_acc", "wall_time_s") and v:
+                v = _fmt(float(v), 3 if c != "wall_time_s" else 1)
+            cells.append(str(v).replace("|", "/"))
+        out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
 def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Path,
-                    sources: Mapping[str, str], preamble: str = "") -> str:
+                    sources: Mapping[str, str], preamble: str = "",
+                    checks: Mapping[str, str | Path] | None = None) -> str:
     """The comparison document. figures: image files (linked relative to doc_dir);
-    sources: sweep name -> where its results came from (folder, command)."""
+    sources: sweep name -> where its results came from (folder, command); checks:
+    title -> folder of a check sweep (runs that show why we disagree), shown as tables."""
     agree = sum(1 for v in verdicts if v.agrees)
     total = sum(1 for v in verdicts if v.agrees is not None)
     lines = [
@@ -377,6 +410,10 @@ def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Pa
             lines += [f"- **{v.statement}** ({_mark(v.agrees)}): {v.note}"]
         if noted:
             lines.append("")
+    if checks:
+        lines += ["## Checks (runs behind the explanations)", ""]
+        for title, folder in checks.items():
+            lines += [f"### {title}", "", f"From `{folder}`:", "", *check_table(folder), ""]
     if figures:
         lines += ["## Figures", ""]
         for f in figures:
@@ -499,13 +536,15 @@ def generate(
     preamble: str = "",
     sources: Mapping[str, str] | None = None,
     figures: bool = True,
+    checks: Mapping[str, str | Path] | None = None,
 ) -> tuple[Path, list[Verdict]]:
     """Write the comparison document and figures.
 
     dirs: 'diameter' | 'length' | 'chamber' -> the sweep's result folder; out_md: the
     markdown file; fig_dir: figures (default: out_md's stem next to it); notes: statement
     key -> explanation; preamble: text after the summary line; sources: sweep -> how it
-    was produced (default: its folder); figures: write the figures.
+    was produced (default: its folder); figures: write the figures; checks: title ->
+    folder of a check sweep, shown as a table.
     """
     params = {"diameter": DIAMETER, "length": LENGTH, "chamber": CHAMBER}
     sweeps = {k: load_sweep_data(v, params[k]) for k, v in dirs.items() if k in params}
@@ -520,5 +559,5 @@ def generate(
         src.setdefault(k, f"`{v}` ({n} ok case(s))" if data else f"`{v}`: no sweep.csv")
     out_md.parent.mkdir(parents=True, exist_ok=True)
     out_md.write_text(render_markdown(verdicts, figures=figs, doc_dir=out_md.parent, sources=src,
-                                      preamble=preamble))
+                                      preamble=preamble, checks=checks))
     return out_md, verdicts

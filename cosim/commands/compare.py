@@ -33,6 +33,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("docs/paper-comparison.md"), help="markdown file to write")
     p.add_argument("--figures", type=Path, default=None, help="figure folder (default: next to --out, its stem)")
     p.add_argument("--notes", type=Path, default=None, help="YAML: statement key -> explanation; 'preamble' key too")
+    p.add_argument("--check", action="append", default=[], metavar="TITLE=DIR",
+                   help="a check sweep's folder shown as a table (runs that show why we disagree); repeatable")
     p.set_defaults(func=run)
 
 
@@ -51,7 +53,14 @@ def run(args: argparse.Namespace) -> int:
             raise BadInput(f"--notes {args.notes}: a mapping of statement key -> text")
         notes = {str(k): str(v).strip() for k, v in loaded.items()}
     preamble = notes.pop("preamble", "")
-    path, verdicts = generate(dirs, out_md=args.out, fig_dir=args.figures, notes=notes, preamble=preamble)
+    checks = {}
+    for item in args.check:
+        title, eq, folder = item.partition("=")
+        if not eq or not title.strip() or not folder.strip():
+            raise BadInput(f"--check {item!r}: write TITLE=DIR")
+        checks[title.strip()] = Path(folder.strip())
+    path, verdicts = generate(dirs, out_md=args.out, fig_dir=args.figures, notes=notes, preamble=preamble,
+                              checks=checks)
     with_data = [v for v in verdicts if v.agrees is not None]
     print(f"cosim compare: {sum(v.agrees is True for v in with_data)} of {len(with_data)} statements with data "
           f"agree; wrote {path}", file=sys.stderr)

@@ -115,3 +115,15 @@ def test_missing_sweeps_say_no_data(tmp_path):
                              "chamber": tmp_path / "nope3"}, out_md=tmp_path / "pc.md")
     assert all(v.agrees is None for v in verdicts)
     assert "no sweep.csv" in md.read_text()
+
+
+def test_check_sweeps_are_tabulated_with_every_status(tmp_path):
+    dirs = _paperlike(tmp_path / "res")
+    check = tmp_path / "check"
+    _write(check, "master.macro_step_s", [{"scenario": "trapezoid", "master.macro_step_s": 1e-3, "EF": 30.0},
+                                          {"scenario": "trapezoid", "master.macro_step_s": 1e-4, "EF": 21.0,
+                                           "status": "diverged: x"}])
+    md, _ = generate(dirs, out_md=tmp_path / "pc.md", figures=False, checks={"macro step at d = 1.5 mm": check})
+    text = md.read_text()
+    assert "### macro step at d = 1.5 mm" in text
+    assert "| 0.001 | trapezoid | 30.000 |" in text and "diverged: x" in text
