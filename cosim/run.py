@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import BadInput, CosimError, Problem, ScenarioError, UnitError
+from cosim.errors import BadInput, CosimError, Problem, RunFailed, ScenarioError, UnitError
 from cosim.scenario import (
     GaussSeidelSpec,
     IterativeSpec,
@@ -188,8 +188,14 @@ def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
     Parameters are applied as start values; the chassis gets the scenario's road, track
     and speed (km/h -> m/s).
     """
-    from cosim.units.chassis import ChassisUnit
-    from cosim.units.fmu import FMUUnit
+    from cosim.units.fmu import FMUUnit, read_fmu_variables
+
+    # the FMU's references are checked (with YAML lines) before the FMU is loaded
+    check_scenario(scenario, {"hydraulics": read_fmu_variables(fmu_path)})
+    try:
+        from cosim.units.chassis import ChassisUnit
+    except ImportError as exc:
+        raise RunFailed(f"the PyBullet chassis unit (cosim.units.chassis) is not available: {exc}") from None
 
     hyd_spec = scenario.units.hydraulics
     ch_spec = scenario.units.chassis

@@ -14,6 +14,10 @@ This file holds no tests; test_run.py, test_steps.py and test_cli_run.py import 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+
+import numpy as np
+
 from chassis.road import Road
 from cosim.errors import UnitError
 from cosim.units.base import UnitBase, Value, VariableInfo
@@ -110,9 +114,11 @@ class FakeChassis(UnitBase):
 
     def __init__(self, *, name: str = "chassis", road: Road | None = None, speed_m_per_s: float = 1 / 3.6,
                  z0_m: float = 0.0, pitch0_rad: float = 0.0, fail_at_time_s: float | None = None,
-                 dt_max_s: float = 1e-4) -> None:
+                 dt_max_s: float = 1e-4, x_static_m: float = X_STATIC) -> None:
         self.name = name
+        self.x_static = x_static_m
         self.road = road or Road(kind="flat")
+        self._profile = self.road.profile()
         self.v = speed_m_per_s
         self.fail_at = fail_at_time_s
         self.dt_max = dt_max_s
@@ -145,9 +151,10 @@ class FakeChassis(UnitBase):
         self.acc = [sum(self.f) / MASS - G, sum(a * f for a, f in zip(WHEEL_X, self.f)) / INERTIA]
 
     def _road(self, x: float) -> tuple[float, float]:
+        px, pz = self._profile
         dx = 1e-4
-        r = float(self.road.height_at(x))
-        return r, (float(self.road.height_at(x + dx)) - float(self.road.height_at(x - dx))) / (2 * dx) * self.v
+        r = float(np.interp(x, px, pz))
+        return r, (float(np.interp(x + dx, px, pz)) - float(np.interp(x - dx, px, pz))) / (2 * dx) * self.v
 
     def get(self, names: list[str]) -> list[Value]:
         x, z, vz, th, om = self.s
@@ -157,7 +164,7 @@ class FakeChassis(UnitBase):
                 i = int(n[9]) - 1
                 a = WHEEL_X[i]
                 r, rd = self._road(x + a)
-                out.append(X_STATIC + r - z - a * th if n.endswith("displacement") else rd - vz - a * om)
+                out.append(self.x_static + r - z - a * th if n.endswith("displacement") else rd - vz - a * om)
             elif n.startswith("wheel["):
                 out.append(self.f[int(n[6]) - 1] + 20 * G)
             else:
