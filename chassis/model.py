@@ -213,6 +213,23 @@ class TrackedChassis:
         """
         return list(self._static_forces)
 
+    def wheel_centres_m(self) -> np.ndarray:
+        """World (x, z) of the six wheel centres (m), front first, as PyBullet has them."""
+        ls = pb.getLinkStates(self._body, list(range(JOINT_WHEEL0, JOINT_WHEEL0 + 6)), physicsClientId=self._cid)
+        return np.array([[s[4][0], s[4][2]] for s in ls])
+
+    def shoe_centres_m(self) -> np.ndarray:
+        """World (x, z) of every shoe centre (m) in chain order; empty for the band."""
+        if self.track != "chain":
+            return np.zeros((0, 2))
+        return self._impl.shoe_positions()
+
+    def hinge_gaps_m(self) -> np.ndarray:
+        """Chain closure: gap (m) at every constrained hinge; empty for the band."""
+        if self.track != "chain":
+            return np.zeros(0)
+        return self._impl.hinge_gaps()
+
     @property
     def time_s(self) -> float:
         """Simulated time since construction: steps x physics_step_s (s)."""

@@ -147,19 +147,15 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
                 continue
             _apply(f * nx, f * nz, cx[j] - r * nx, cz[j] - r * nz, body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
 
-    # convex road corners against circles and spans: the deepest component takes it
+    # convex road corners: against the circles (stiff penalty, a corner never passes a wheel),
+    # and against the deepest span (the band string, tension-limited); when a corner pinches
+    # the band against a wheel both act, so the force stays continuous as it reaches the wheel
     nl = lower_run.shape[0]
     for k in range(1, npts - 1):
         if convex[k] == 0:
             continue
         vxk = px[k]
         vzk = pz[k]
-        best = 0.0
-        kind = -1
-        idx = -1
-        bnx = 0.0
-        bnz = 0.0
-        bs = 0.0
         for j in range(nc):
             r = rad[j]
             ddx = cx[j] - vxk
@@ -168,7 +164,7 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
                 continue
             dist = math.sqrt(ddx * ddx + ddz * ddz)
             pen = r - dist
-            if pen <= best or dist == 0.0:
+            if pen <= 0.0 or dist == 0.0:
                 continue
             nx = ddx / dist
             nz = ddz / dist
@@ -177,11 +173,16 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
                 continue
             if nx * (px[k + 1] - px[k]) + nz * (pz[k + 1] - pz[k]) > 0.0:
                 continue
-            best = pen
-            kind = 0
-            idx = j
-            bnx = nx
-            bnz = nz
+            pen_rate = -(cvx[j] * nx + cvz[j] * nz)
+            f = k_c * pen + c_c * pen_rate
+            if f > 0.0:
+                _apply(f * nx, f * nz, vxk, vzk, body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
+        best = 0.0
+        kind = -1
+        idx = -1
+        bnx = 0.0
+        bnz = 0.0
+        bs = 0.0
         for m in range(nl - 1):
             a = lower_run[m]
             bb = lower_run[m + 1]
@@ -215,13 +216,7 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
             bnx = nx
             bnz = nz
             bs = sp
-        if kind == 0:
-            j = idx
-            pen_rate = -(cvx[j] * bnx + cvz[j] * bnz)
-            f = k_c * best + c_c * pen_rate
-            if f > 0.0:
-                _apply(f * bnx, f * bnz, vxk, vzk, body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
-        elif kind == 1 and tension > 0.0:
+        if kind == 1 and tension > 0.0:
             a = lower_run[idx]
             bb = lower_run[idx + 1]
             ux = cx[bb] - cx[a]
