@@ -201,8 +201,17 @@ def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
     ch_spec = scenario.units.chassis
     params = ch_spec.parameters.model_copy(update={"speed_m_per_s": scenario.speed_kmh / 3.6})
     units: dict[str, Any] = {}
+    start = dict(hyd_spec.parameters)
+    # The master's first exchange reads the FMU's outputs before it sets their inputs:
+    # start the FMU's cylinder displacements where the chassis starts (every wheel at
+    # static_compression_m on flat ground) so the first force is not that of x = 0.
+    for s, t, g, o, _ in expand_connections(scenario):
+        unit, var = split_endpoint(t)
+        if unit == "hydraulics" and s == f"chassis.{var}" and var.endswith(".displacement") \
+                and var.startswith("cylinder[") and var not in start:
+            start[var] = g * params.static_compression_m + o
     try:
-        units["hydraulics"] = FMUUnit(fmu_path, name="hydraulics", parameters=dict(hyd_spec.parameters))
+        units["hydraulics"] = FMUUnit(fmu_path, name="hydraulics", parameters=start)
         units["chassis"] = ChassisUnit(name="chassis", params=params, road=scenario.road.to_chassis_road(),
                                        track=ch_spec.track)
     except BaseException:
@@ -397,7 +406,8 @@ def run_scenario(
                 events.append(Event(time_s=ev.time_s, unit=u, variable=var, value=value))
         variables = {n: dict(u.variables()) for n, u in units.items()}
         recorded = ["time"] + expand_outputs(scenario, variables)
-        ride = RideMetrics(unit="chassis")
+        w0, w1 = scenario.outputs.ride_window_s
+        ride = RideMetrics(unit="chassis", t_start_s=w0, t_end_s=w1)
         breaks = Breakdowns(unit="hydraulics") if "cylinder[1].end_stop" in variables["hydraulics"] else None
         energy = InterfaceEnergy()
         watch = DivergenceWatch(unit="chassis")

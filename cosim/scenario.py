@@ -455,6 +455,17 @@ class OutputsSpec(_Model):
     variables: list[str] = Field(default_factory=lambda: list(DEFAULT_OUTPUTS),
                                  description="unit.variable patterns: [1..6] ranges, * glob")
     decimation: int = Field(1, ge=1, description="record every n-th macro step")
+    ride_window_s: tuple[float | None, float | None] = Field(
+        (None, None), description="[start, end] of the EF / crest-factor window (s); null = the run's start / end. "
+        "Bounce displacement and pitch are taken from their values at the window's start (static equilibrium "
+        "when the hull has settled by then)")
+
+    @field_validator("ride_window_s")
+    @classmethod
+    def _window(cls, v: tuple[float | None, float | None]) -> tuple[float | None, float | None]:
+        if v[0] is not None and v[1] is not None and v[1] <= v[0]:
+            raise ValueError(f"window end {v[1]} must be after its start {v[0]}")
+        return v
 
     @field_validator("variables")
     @classmethod

@@ -23,3 +23,5 @@ road:
   rail_gauge_m: 1.435
 events:
   - {time_s: 0.0, mode: road}
+outputs:
+  ride_window_s: [1.0, null]   # EF over the traverse, after the hull has settled (obstacle reached at ~2.2 s)

@@ -22,3 +22,5 @@ road:
   height_m: 0.2
 events:
   - {time_s: 0.0, mode: road}
+outputs:
+  ride_window_s: [1.0, null]   # EF over the traverse, after the hull has settled (obstacle reached at ~2.2 s)

@@ -32,3 +32,4 @@ events:
   - {time_s: 0.0, mode: road}
 outputs:
   decimation: 1
+  ride_window_s: [1.0, null]   # EF over the traverse, after the hull has settled (obstacle reached at ~2.2 s)
