@@ -186,8 +186,8 @@ class Core:
                 self.in_names[u].append(var)
         self.routes = routes
         self.in_slot = [{n: j for j, n in enumerate(names)} for names in self.in_names]
-        self.getters = [_getter(u, names) for u, names in zip(self.units, self.out_names)]
-        self.setters = [_setter(u, names) if names else None for u, names in zip(self.units, self.in_names)]
+        self.getters: list[Any] = []
+        self.setters: list[Any] = []
         self.inputs: list[list[Any]] = []
         for u, names in zip(self.units, self.in_names):
             vi = vars_[u.name]
@@ -261,6 +261,11 @@ class Core:
         self.unit_ports[a].append((ja, k, 0))
         if self.correction is not None and self.correction.mode == "signal":
             self.unit_ports[b].append((jb, k, 1))
+
+    def bind_io(self) -> None:
+        """Compile each unit's getter/setter (after ``setup``: an FMU needs its instance)."""
+        self.getters = [_getter(u, names) for u, names in zip(self.units, self.out_names)]
+        self.setters = [_setter(u, names) if names else None for u, names in zip(self.units, self.in_names)]
 
     # --- used by the algorithms ---------------------------------------------------------
     def compute_inputs(self, u: int, a: float = 0.0, b: float = 1.0) -> list[Any]:
@@ -551,8 +556,9 @@ class Master:
             self.core = core
             self.algorithm.bind(core)
             for u in units:
-                u.setup(t0)
                 started.append(u)
+                u.setup(t0)
+            core.bind_io()
             for u in units:
                 u.initialize()
             core.start(h)

@@ -1,0 +1,459 @@
+"""An FMU as a unit: FMI 2.0 and 3.0 co-simulation on fmpy's low-level bindings.
+
+Variables are looked up by name in the model description (Real/Float64, Integer/Int32,
+Boolean); values are whatever SI units the FMU declares. Every FMI call goes through
+:meth:`FMUUnit._check` (the one place statuses are judged): OK and warning pass;
+discard (fmi2Discard, e.g. a pythonfmu ``do_step`` returning False) or a terminate
+request (fmi3DoStep's terminateSimulation) is a clean stop, raised as
+:class:`cosim.errors.UnitError` with the simulation time; error, fatal and pending raise
+:class:`cosim.errors.FMICallError` with the FMU's last log lines. After Error the
+instance is only freed (no fmi2Terminate); after Fatal it is left alone (FMI forbids any
+further call, and freeing a fatal pythonfmu instance corrupts the interpreter: measured,
+a segfault in a later garbage collection).
+
+Speed: the hot path (set inputs, doStep, get outputs) calls fmpy's raw ctypes
+functions with value-reference and value arrays allocated once per getter/setter.
+
+Libraries: each FMU file is extracted once per process (into a temporary folder removed
+at exit) and its shared library is never unloaded, because unloading and reloading
+pythonfmu libraries in one process segfaults intermittently in dlclose (see
+docs of the FMI probe); a second unit of the same FMU shares the loaded library.
+``terminate`` frees the instance only.
+"""
+from __future__ import annotations
+
+import atexit
+import collections
+import ctypes
+import os
+import shutil
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from cosim.connections import closest
+from cosim.errors import BadInput, FMICallError, FMUError, UnitError
+from cosim.units.base import UnitBase, Value, VariableInfo
+
+__all__ = ["FMUUnit", "read_fmu_variables"]
+
+_STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+_TYPE_NAMES = {
+    "Real": "Real",
+    "Float64": "Real",
+    "Float32": "Real",
+    "Integer": "Integer",
+    "Int32": "Integer",
+    "Int64": "Integer",
+    "Boolean": "Boolean",
+}
+
+# realpath -> (mtime, unzip dir): one extraction per FMU file per process
+_EXTRACTED: dict[str, tuple[float, str]] = {}
+_TEMP_DIRS: list[str] = []
+# ctypes callbacks handed to FMU instances live as long as the process: an FMU may call
+# its logger after fmi2FreeInstance (pythonfmu does, from the garbage collector), and a
+# collected CFUNCTYPE there is a segfault
+_KEEPALIVE: list[Any] = []
+
+
+def _cleanup() -> None:
+    for d in _TEMP_DIRS:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+atexit.register(_cleanup)
+
+
+def _extract(path: Path) -> str:
+    from fmpy import extract
+
+    key = os.path.realpath(path)
+    mtime = os.path.getmtime(key)
+    got = _EXTRACTED.get(key)
+    if got is not None and got[0] == mtime:
+        return got[1]
+    # a rebuilt FMU gets a new folder; the old library stays loaded (never unloaded)
+    d = tempfile.mkdtemp(prefix="cosim-fmu-")
+    _TEMP_DIRS.append(d)
+    try:
+        extract(key, unzipdir=d)
+    except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions for bad archives
+        raise FMUError(f"{path}: cannot extract the FMU ({exc})", path=str(path)) from None
+    _EXTRACTED[key] = (mtime, d)
+    return d
+
+
+def _read_md(path: Path):
+    from fmpy import read_model_description
+
+    if not path.is_file():
+        raise FMUError(f"{path}: FMU file not found", path=str(path))
+    try:
+        return read_model_description(str(path), validate=False)
+    except Exception as exc:  # noqa: BLE001
+        raise FMUError(f"{path}: not a readable FMU ({exc})", path=str(path)) from None
+
+
+def _variable_infos(md) -> tuple[dict[str, VariableInfo], dict[str, tuple[str, int]]]:
+    infos: dict[str, VariableInfo] = {}
+    refs: dict[str, tuple[str, int]] = {}
+    for v in md.modelVariables:
+        typ = _TYPE_NAMES.get(v.type)
+        if typ is None:
+            continue  # String, Binary, Clock: not exchanged by this master
+        unit = v.unit
+        if unit is None and v.declaredType is not None:
+            unit = getattr(v.declaredType, "unit", None)
+        start: Any = v.start
+        if start is not None:
+            try:
+                start = {"Real": float, "Integer": int}.get(typ, lambda s: str(s).lower() in ("true", "1"))(start)
+            except (TypeError, ValueError):
+                start = None
+        infos[v.name] = VariableInfo(v.name, v.causality or "local", typ, unit, v.description or "", start)
+        refs[v.name] = (typ, v.valueReference)
+    return infos, refs
+
+
+def read_fmu_variables(path: str | os.PathLike) -> dict[str, VariableInfo]:
+    """The variables of an FMU file, by name, without loading it."""
+    return _variable_infos(_read_md(Path(path)))[0]
+
+
+class FMUUnit(UnitBase):
+    """A co-simulation FMU (FMI 2.0 or 3.0) as a unit.
+
+    path: the .fmu file; name: unit name (default: model identifier); parameters:
+    name -> value applied in initialisation mode (parameters or inputs; checked
+    against the model description with the closest names on a typo); logging: ask the
+    FMU for debug logging (its messages are kept for error reports either way).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        name: str | None = None,
+        parameters: Mapping[str, Value] | None = None,
+        logging: bool = False,
+    ) -> None:
+        self.path = Path(path)
+        md = _read_md(self.path)
+        if md.coSimulation is None:
+            kinds = [k for k in ("modelExchange", "scheduledExecution") if getattr(md, k, None) is not None]
+            raise FMUError(
+                f"{self.path}: not a co-simulation FMU (it offers {', '.join(kinds) or 'no interface'}); "
+                "the master needs an FMI 2.0/3.0 co-simulation FMU",
+                path=str(self.path),
+            )
+        if md.fmiVersion not in ("2.0", "3.0"):
+            raise FMUError(f"{self.path}: FMI version {md.fmiVersion} is not supported (2.0 or 3.0)", path=str(self.path))
+        self.md = md
+        self.fmi3 = md.fmiVersion == "3.0"
+        self.name = name or md.coSimulation.modelIdentifier
+        self.can_rollback = bool(md.coSimulation.canGetAndSetFMUstate)
+        self._vars, self._refs = _variable_infos(md)
+        self.parameters = dict(parameters or {})
+        for k in self.parameters:
+            self._ref(k, writable=True)
+        self.logging = logging
+        self.log: collections.deque[str] = collections.deque(maxlen=20)
+        self._fmu = None
+        self._c = None
+        self._t = 0.0
+        self._initialized = False
+        self._broken = 0  # 3: an FMI call returned Error, 4: Fatal
+        self._do_step = None
+
+    # --- model description ---------------------------------------------------------
+    def variables(self) -> dict[str, VariableInfo]:
+        return dict(self._vars)
+
+    def _ref(self, name: str, writable: bool = False) -> tuple[str, int]:
+        try:
+            ref = self._refs[name]
+        except KeyError:
+            hint = closest(name, self._refs)
+            raise BadInput(
+                f"{self.path}: FMU {self.name!r} has no variable {name!r}; closest: {', '.join(hint)}",
+                field=name,
+            ) from None
+        if writable and self._vars[name].causality not in ("parameter", "input", "structuralParameter"):
+            raise BadInput(
+                f"{self.path}: {name!r} is a{'n' if self._vars[name].causality[0] in 'aeiou' else ''} "
+                f"{self._vars[name].causality}, only parameters and inputs can be set",
+                field=name,
+            )
+        return ref
+
+    # --- the one place FMI statuses are judged ------------------------------------------
+    def _check(self, function: str, status: int) -> None:
+        """Raise for any status other than OK/warning (see module docstring)."""
+        if status <= 1:
+            return
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else f"illegal status {status}"
+        log = " | ".join(self.log)
+        if status == 2:
+            raise UnitError(
+                f"{self.name}: {function} returned Discard at t = {self._t:.9g} s (the FMU asked to stop)"
+                + (f"; FMU log: {log}" if log else ""),
+                unit=self.name,
+                time=self._t,
+            )
+        # FMI: after Error only FreeInstance is allowed; after Fatal no call at all
+        self._broken = max(self._broken, status if status in (3, 4) else 3)
+        raise FMICallError(instance=self.name, function=f"{function} at t = {self._t:.9g} s", status=label, log=log)
+
+    def _call(self, function: str, *args: Any) -> None:
+        self._check(function, self._fn(function)(*args))
+
+    def _fn(self, function: str):
+        return self._fmu._functions[function]
+
+    # --- lifecycle ---------------------------------------------------------------------
+    def _loggers(self):
+        """FMI 2 and FMI 3 logger functions appending to ``self.log`` (closures: they must
+        not keep the unit alive, they outlive it)."""
+        log = self.log
+
+        def add(status: int, message: bytes) -> None:
+            log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode('utf-8', 'replace')}")
+
+        return (lambda env, inst, status, cat, msg: add(status, msg)), (lambda env, status, cat, msg: add(status, msg))
+
+    def setup(self, start_time: float) -> None:
+        if self._c is not None:
+            raise UnitError(f"{self.name}: setup called twice (one run per unit)", unit=self.name)
+        unzip = _extract(self.path)
+        md = self.md
+        self._t = float(start_time)
+        try:
+            if self.fmi3:
+                from fmpy.fmi3 import FMU3Slave
+
+                self._fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+            else:
+                from fmpy.fmi2 import FMU2Slave
+
+                self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions (missing binary for this platform...)
+            raise FMUError(f"{self.path}: cannot load the FMU's library ({exc})", path=str(self.path)) from None
+        fmu = self._fmu
+        if self.fmi3:
+            from fmpy.fmi3 import fmi3LogMessageCallback
+
+            self._log_cb = fmi3LogMessageCallback(self._loggers()[1])
+            _KEEPALIVE.append(self._log_cb)
+            self._c = fmu.fmi3InstantiateCoSimulation(
+                self.name.encode(), md.guid.encode(), (os.path.join(unzip, "resources") + os.path.sep).encode(),
+                False, self.logging, False, False, None, 0, None, self._log_cb, _intermediate_type()(),
+            )
+        else:
+            from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+            from fmpy.logging import addLoggerProxy
+
+            cb = fmi2CallbackFunctions()
+            cb.logger = fmi2CallbackLoggerTYPE(self._loggers()[0])
+            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            addLoggerProxy(ctypes.byref(cb))
+            self._callbacks = cb
+            _KEEPALIVE.append(cb)
+            self._c = fmu.fmi2Instantiate(
+                self.name.encode(), 1, md.guid.encode(), Path(unzip, "resources").as_uri().encode(),
+                ctypes.byref(cb), False, self.logging,
+            )
+        if not self._c:
+            self._c = None
+            raise FMICallError(instance=self.name, function="instantiate", status="NULL instance", log=" | ".join(self.log))
+        if self.fmi3:
+            self._call("fmi3EnterInitializationMode", self._c, False, 0.0, self._t, False, 0.0)
+            self._prepare_step3()
+        else:
+            self._call("fmi2SetupExperiment", self._c, False, 0.0, self._t, False, 0.0)
+            self._call("fmi2EnterInitializationMode", self._c)
+        if self.parameters:
+            self.set(self.parameters)
+
+    def initialize(self) -> None:
+        self._call("fmi3ExitInitializationMode" if self.fmi3 else "fmi2ExitInitializationMode", self._c)
+        self._initialized = True
+        if not self.fmi3:
+            self._do_step = self._fn("fmi2DoStep")
+
+    def terminate(self) -> None:
+        if self._c is None:
+            return
+        c, self._c = self._c, None
+        if self._broken == 4:
+            return  # after fmi2Fatal not even FreeInstance may be called: the instance is leaked
+        try:
+            if self._initialized and not self._broken:
+                self._initialized = False
+                st = self._fn("fmi3Terminate" if self.fmi3 else "fmi2Terminate")(c)
+                if st > 1:
+                    self.log.append(f"terminate returned {_STATUS[st] if st < 6 else st}")
+        finally:
+            self._fn("fmi3FreeInstance" if self.fmi3 else "fmi2FreeInstance")(c)
+        # the library stays loaded on purpose (module docstring)
+
+    # --- stepping ----------------------------------------------------------------------
+    def _prepare_step3(self) -> None:
+        self._ev = ctypes.c_bool(False)
+        self._term = ctypes.c_bool(False)
+        self._early = ctypes.c_bool(False)
+        self._last = ctypes.c_double(0.0)
+        self._refs3 = tuple(ctypes.byref(x) for x in (self._ev, self._term, self._early, self._last))
+
+    def step(self, t: float, h: float) -> None:
+        self._t = t
+        if self.fmi3:
+            st = self._fn("fmi3DoStep")(self._c, t, h, False, *self._refs3)
+            if st > 1:
+                self._check("fmi3DoStep", st)
+            if self._term.value:
+                self._t = self._last.value
+                raise UnitError(
+                    f"{self.name}: the FMU asked to terminate at t = {self._last.value:.9g} s", unit=self.name, time=self._last.value
+                )
+            return
+        st = self._do_step(self._c, t, h, 1)
+        if st:
+            self._check("fmi2DoStep", st)
+
+    # --- values ------------------------------------------------------------------------
+    def _typed_groups(self, names: Sequence[str]) -> dict[str, tuple[list[int], list[int]]]:
+        groups: dict[str, tuple[list[int], list[int]]] = {}
+        for pos, n in enumerate(names):
+            typ, vr = self._ref(n)
+            g = groups.setdefault(typ, ([], []))
+            g[0].append(pos)
+            g[1].append(vr)
+        return groups
+
+    def _io(self, typ: str, write: bool):
+        """(raw function name, ctypes value type, extra nValues argument?) for a type."""
+        if self.fmi3:
+            name = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}[typ]
+            ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int32, "Boolean": ctypes.c_bool}[typ]
+            return ("fmi3Set" if write else "fmi3Get") + name, ctype, True
+        ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}[typ]
+        return ("fmi2Set" if write else "fmi2Get") + typ, ctype, False
+
+    def make_getter(self, names: Sequence[str]):
+        names = list(names)
+        groups = self._typed_groups(names)
+        calls = []
+        for typ, (positions, vrs) in groups.items():
+            fname, ctype, nvals = self._io(typ, False)
+            n = len(vrs)
+            vr_arr = (ctypes.c_uint32 * n)(*vrs)
+            val_arr = (ctype * n)()
+            calls.append((fname, self._fn(fname), vr_arr, n, val_arr, positions, typ, nvals))
+        check = self._check
+        c = self._c
+        if len(calls) == 1 and calls[0][6] == "Real":
+            fname, fn, vr_arr, n, val_arr, _, _, nvals = calls[0]
+            if nvals:
+                def get_reals3() -> list[Value]:
+                    st = fn(c, vr_arr, n, val_arr, n)
+                    if st:
+                        check(fname, st)
+                    return val_arr[:]
+
+                return get_reals3
+
+            def get_reals() -> list[Value]:
+                st = fn(c, vr_arr, n, val_arr)
+                if st:
+                    check(fname, st)
+                return val_arr[:]
+
+            return get_reals
+        total = len(names)
+
+        def get_mixed() -> list[Value]:
+            out: list[Value] = [None] * total  # type: ignore[list-item]
+            for fname, fn, vr_arr, n, val_arr, positions, typ, nvals in calls:
+                st = fn(c, vr_arr, n, val_arr, n) if nvals else fn(c, vr_arr, n, val_arr)
+                if st:
+                    check(fname, st)
+                vals = val_arr[:]
+                if typ == "Boolean":
+                    vals = [bool(v) for v in vals]
+                for p, v in zip(positions, vals):
+                    out[p] = v
+            return out
+
+        return get_mixed
+
+    def make_setter(self, names: Sequence[str]):
+        names = list(names)
+        for n in names:
+            self._ref(n, writable=True)
+        groups = self._typed_groups(names)
+        calls = []
+        for typ, (positions, vrs) in groups.items():
+            fname, ctype, nvals = self._io(typ, True)
+            n = len(vrs)
+            calls.append((fname, self._fn(fname), (ctypes.c_uint32 * n)(*vrs), n, (ctype * n)(), positions, typ, nvals))
+        check = self._check
+        c = self._c
+        if len(calls) == 1 and calls[0][6] == "Real" and not calls[0][7]:
+            fname, fn, vr_arr, n, val_arr, _, _, _ = calls[0]
+
+            def set_reals(values: Sequence[Value]) -> None:
+                val_arr[:] = values
+                st = fn(c, vr_arr, n, val_arr)
+                if st:
+                    check(fname, st)
+
+            return set_reals
+
+        def set_mixed(values: Sequence[Value]) -> None:
+            for fname, fn, vr_arr, n, val_arr, positions, typ, nvals in calls:
+                if typ == "Real":
+                    val_arr[:] = [float(values[p]) for p in positions]
+                else:
+                    val_arr[:] = [int(values[p]) for p in positions]
+                st = fn(c, vr_arr, n, val_arr, n) if nvals else fn(c, vr_arr, n, val_arr)
+                if st:
+                    check(fname, st)
+
+        return set_mixed
+
+    def _need_instance(self) -> None:
+        if self._c is None:
+            raise UnitError(f"{self.name}: not set up (call setup first) or already terminated", unit=self.name)
+
+    def set(self, values: dict[str, Value]) -> None:
+        self._need_instance()
+        if values:
+            self.make_setter(list(values))(list(values.values()))
+
+    def get(self, names: list[str]) -> list[Value]:
+        self._need_instance()
+        return self.make_getter(names)() if names else []
+
+    # --- state -------------------------------------------------------------------------
+    def save_state(self) -> object:
+        if not self.can_rollback:
+            raise UnitError(f"{self.name}: the FMU does not declare canGetAndSetFMUstate", unit=self.name)
+        state = ctypes.c_void_p()
+        self._call("fmi3GetFMUState" if self.fmi3 else "fmi2GetFMUstate", self._c, ctypes.byref(state))
+        return state
+
+    def restore_state(self, s: object) -> None:
+        self._call("fmi3SetFMUState" if self.fmi3 else "fmi2SetFMUstate", self._c, s)
+
+    def free_state(self, s: object) -> None:
+        if self._c is not None and s:
+            self._call("fmi3FreeFMUState" if self.fmi3 else "fmi2FreeFMUstate", self._c, ctypes.byref(s))
+
+
+def _intermediate_type():
+    from fmpy.fmi3 import fmi3IntermediateUpdateCallback
+
+    return fmi3IntermediateUpdateCallback
