@@ -51,6 +51,8 @@ __all__ = [
     "build_units",
     "choose_out_dir",
     "DivergenceWatch",
+    "breakdown_episodes",
+    "EPISODE_GAP_S",
     "MAX_ABS_BOUNCE_ACC_M_PER_S2",
     "MAX_ABS_PITCH_RAD",
     "TIMESERIES_FILE",
@@ -63,6 +65,8 @@ SUMMARY_FILE = "summary.json"
 # has overturned): it is reported as diverged, not as a result.
 MAX_ABS_BOUNCE_ACC_M_PER_S2 = 1000.0
 MAX_ABS_PITCH_RAD = 1.0
+# Contacts with a stop closer than this (s) count as one breakdown episode (chatter).
+EPISODE_GAP_S = 0.05
 # Sign of the power into the chassis at a cylinder port: compression-positive force on
 # a compression-positive velocity is power absorbed by the hydraulics (correction.py).
 _SUSPENSION_PORT_SIGN = -1.0
@@ -87,6 +91,7 @@ class RunSummary:
     CF_PA: float = math.nan
     peak_bounce_acc: float = math.nan
     breakdowns: list[dict[str, Any]] = field(default_factory=list)
+    breakdown_episodes: list[dict[str, Any]] = field(default_factory=list)
     simulated_time_s: float = 0.0
     wall_time_s: float = 0.0
     real_time_factor: float = math.nan
@@ -456,6 +461,7 @@ def run_scenario(
         EF=ridesum["EF"], CF_BA=ridesum["CF_BA"], CF_BD=ridesum["CF_BD"], CF_AA=ridesum["CF_AA"],
         CF_PA=ridesum["CF_PA"], peak_bounce_acc=ridesum["peak_bounce_acc"],
         breakdowns=list(breaks.events) if breaks else [],
+        breakdown_episodes=breakdown_episodes(breaks.events if breaks else []),
         simulated_time_s=sim,
         wall_time_s=result.wall_time_s,
         real_time_factor=sim / result.wall_time_s if result.wall_time_s > 0 else math.nan,
@@ -482,6 +488,30 @@ def run_scenario(
         (out / "scenario.json").write_text(
             json.dumps(_jsonable(scenario.model_dump(mode="json", by_alias=True)), indent=2) + "\n", encoding="utf-8")
     return summary
+
+
+def breakdown_episodes(events: Sequence[Mapping[str, Any]], *, gap_s: float = EPISODE_GAP_S) -> list[dict[str, Any]]:
+    """Stop contacts of one cylinder at one stop, less than gap_s apart, merged into episodes.
+
+    A piston chattering on its stop gives one breakdown event per contact; an episode is
+    what a reader means by "cylinder 2 hit its bottom stop at 4.17 s": cylinder, stop,
+    start_s, end_s (None if still there), contacts, time_at_stop_s.
+    """
+    out: list[dict[str, Any]] = []
+    open_: dict[tuple[int, str], dict[str, Any]] = {}
+    for ev in sorted(events, key=lambda e: e["start_s"]):
+        key = (ev["cylinder"], ev["stop"])
+        ep = open_.get(key)
+        if ep is not None and ep["end_s"] is not None and ev["start_s"] - ep["end_s"] <= gap_s:
+            ep["end_s"] = ev["end_s"]
+            ep["contacts"] += 1
+            ep["time_at_stop_s"] += ev["duration_s"] or 0.0
+            continue
+        ep = {"cylinder": ev["cylinder"], "stop": ev["stop"], "start_s": ev["start_s"], "end_s": ev["end_s"],
+              "contacts": 1, "time_at_stop_s": ev["duration_s"] or 0.0}
+        open_[key] = ep
+        out.append(ep)
+    return out
 
 
 # ---------------------------------------------------------------- output folder

@@ -55,8 +55,10 @@ def _report(s, out: Path) -> str:
         f"(real-time factor {f(s.real_time_factor)}), track {s.track}",
         f"  EF {f(s.EF)} (CF_BA {f(s.CF_BA)}, CF_BD {f(s.CF_BD)}, CF_AA {f(s.CF_AA)}, CF_PA {f(s.CF_PA)}), "
         f"peak bounce acceleration {f(s.peak_bounce_acc)} m/s2",
-        f"  breakdowns: {len(s.breakdowns)}" + "".join(
-            f"\n    cylinder {b['cylinder']} {b['stop']} stop at {b['start_s']:.4g} s" for b in s.breakdowns[:10]),
+        f"  breakdowns: {len(s.breakdown_episodes)} episode(s), {len(s.breakdowns)} stop contact(s)" + "".join(
+            f"\n    cylinder {b['cylinder']} {b['stop']} stop from {b['start_s']:.4g} s"
+            f" ({b['contacts']} contact(s), {b['time_at_stop_s']:.3g} s at the stop)"
+            for b in s.breakdown_episodes[:12]),
         f"  outputs in {out}",
     ]
     return "\n".join(lines)

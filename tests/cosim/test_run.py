@@ -147,3 +147,20 @@ def test_choose_out_dir_never_overwrites(tmp_path: Path) -> None:
     d.mkdir()
     d2, _ = choose_out_dir(tmp_path / "full", default=tmp_path / "x")
     assert d2 != d
+
+
+def test_breakdown_chatter_is_merged_into_episodes() -> None:
+    """Contacts 10 ms apart are one episode; a contact 1 s later, or at the other stop, is another."""
+    from cosim.run import breakdown_episodes
+
+    def ev(cyl, stop, t0, t1):
+        return {"cylinder": cyl, "stop": stop, "value": 1 if stop == "top" else -1, "start_s": t0, "end_s": t1,
+                "duration_s": t1 - t0}
+
+    events = [ev(2, "bottom", 4.0 + 0.01 * k, 4.002 + 0.01 * k) for k in range(20)]
+    events += [ev(2, "bottom", 6.0, 6.1), ev(2, "top", 4.05, 4.06), ev(4, "top", 5.0, 5.0 + 0.3)]
+    eps = breakdown_episodes(events)
+    assert [(e["cylinder"], e["stop"], e["contacts"]) for e in eps] == [
+        (2, "bottom", 20), (2, "top", 1), (4, "top", 1), (2, "bottom", 1)]
+    assert eps[0]["start_s"] == 4.0 and eps[0]["end_s"] == pytest.approx(4.192)
+    assert eps[0]["time_at_stop_s"] == pytest.approx(20 * 0.002)
