@@ -80,12 +80,20 @@ _INPUT_INDEX = {f"cylinder[{i}].force": i - 1 for i in range(1, 7)} | {"tension.
 _OUTPUT_NAMES = frozenset(v.name for v in _VARIABLES if v.causality == "output")
 
 
-@dataclass(frozen=True)
 class ChassisState:
-    """Saved chassis state (opaque token for set_state); frees the PyBullet copy when dropped."""
+    """Saved chassis state, an opaque token for set_state; frees PyBullet's copy when dropped.
 
-    bullet_state: int
-    python_state: tuple
+    Chain: every save and restore re-registers the colliders (to drop contact caches, see
+    chassis.track_chain), which renames them inside PyBullet, so only the token saved or
+    restored last can be restored (set_state re-saves it); older ones raise ValueError.
+    """
+
+    __slots__ = ("_sid", "python_state", "generation", "__weakref__")
+
+    def __init__(self, sid: list[int], python_state: tuple, generation: int) -> None:
+        self._sid = sid
+        self.python_state = python_state
+        self.generation = generation
 
 
 class TrackedChassis:
@@ -238,22 +246,30 @@ class TrackedChassis:
     def get_state(self) -> ChassisState:
         """Save the whole state (PyBullet world + held inputs + measured accelerations)."""
         impl = self._impl.save()  # before saveState: the chain drops its contact caches here
-        sid = pb.saveState(physicsClientId=self._cid)
+        sid = [pb.saveState(physicsClientId=self._cid)]
         py = (self._st.copy(), list(self._inputs), list(self._acc), self._steps, impl)
-        token = ChassisState(sid, py)
+        token = ChassisState(sid, py, self._impl.generation)
         weakref.finalize(token, _remove_state, self._cid, sid)
         return token
 
     def set_state(self, token: ChassisState) -> None:
-        """Restore a state saved by get_state (any number of times)."""
-        pb.restoreState(stateId=token.bullet_state, physicsClientId=self._cid)
+        """Restore a state saved by get_state (repeatedly; for the chain: the latest token only)."""
+        if token.generation != self._impl.generation:
+            raise ValueError("chain chassis: only the state saved or restored last can be restored "
+                             "(save a new one with get_state)")
+        pb.restoreState(stateId=token._sid[0], physicsClientId=self._cid)
         st, inputs, acc, steps, impl = token.python_state
         self._st[:] = st
         self._inputs = list(inputs)
         self._f_cyl[:] = inputs[:6]
         self._acc = list(acc)
         self._steps = steps
-        self._impl.restore(impl)
+        if self._impl.restore(impl):
+            # the colliders were re-registered: re-save under their new names
+            old = token._sid[0]
+            token._sid[0] = pb.saveState(physicsClientId=self._cid)
+            _remove_state(self._cid, [old])
+            token.generation = self._impl.generation
 
     def close(self) -> None:
         """Disconnect from PyBullet (idempotent)."""
@@ -312,9 +328,9 @@ def _static_cylinder_forces(ch: TrackedChassis) -> list[float]:
     return [share + float(q[3 + i]) for i in range(6)]
 
 
-def _remove_state(cid: int, sid: int) -> None:
+def _remove_state(cid: int, sid: list[int]) -> None:
     try:
-        pb.removeState(sid, physicsClientId=cid)
+        pb.removeState(sid[0], physicsClientId=cid)
     except pb.error:
         pass
 
@@ -383,10 +399,13 @@ class _BandImpl:
     def track_tension(self) -> float:
         return math.nan
 
+    generation = 0
+
     def save(self) -> tuple:
         return (self.q.copy(), self.wf.copy(), self.idl.copy())
 
-    def restore(self, s: tuple) -> None:
+    def restore(self, s: tuple) -> bool:
         self.q[:] = s[0]
         self.wf[:] = s[1]
         self.idl[:] = s[2]
+        return False

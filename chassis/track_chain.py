@@ -297,6 +297,7 @@ class ChainImpl:
         self._ctrl = [JOINT_PITCH] + list(range(JOINT_WHEEL0, JOINT_IDLER + 1))
         self._torque = pb.TORQUE_CONTROL
         self._js: tuple = ()
+        self.generation = 0
         self._flush_contacts()  # fixes the colliders' order once (see _flush_contacts)
         self._read_all()
 
@@ -417,6 +418,7 @@ class ChainImpl:
         ones; doing this on both branches (before save, after restore) makes them equal. The
         colliders are re-added in one fixed order, which saveState/restoreState rely on.
         """
+        self.generation += 1
         cid = self.cid
         body = self.ch._body
         for j in list(range(JOINT_WHEEL0, JOINT_WHEEL0 + 6)) + [JOINT_IDLER, JOINT_SPROCKET]:
@@ -431,9 +433,10 @@ class ChainImpl:
         self._flush_contacts()
         return (self._js,)
 
-    def restore(self, s: tuple) -> None:
+    def restore(self, s: tuple) -> bool:
         self._js = s[0]
         self._flush_contacts()
+        return True
 
 
 def _chain_velocities(hinges: list[tuple[float, float]], v: float) -> tuple[list[tuple[float, float]], list[float]]:
