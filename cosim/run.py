@@ -84,6 +84,7 @@ class RunSummary:
     scenario: str
     status: str
     message: str = ""
+    stop_reason: str = ""  # the master's: completed | stopped (a unit error) | failed | interrupted
     EF: float = math.nan
     CF_BA: float = math.nan
     CF_BD: float = math.nan
@@ -458,6 +459,7 @@ def run_scenario(
         scenario=scenario.display_name,
         status=status,
         message=result.message,
+        stop_reason=result.status,
         EF=ridesum["EF"], CF_BA=ridesum["CF_BA"], CF_BD=ridesum["CF_BD"], CF_AA=ridesum["CF_AA"],
         CF_PA=ridesum["CF_PA"], peak_bounce_acc=ridesum["peak_bounce_acc"],
         breakdowns=list(breaks.events) if breaks else [],

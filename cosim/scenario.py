@@ -512,6 +512,18 @@ class Scenario(_Model):
 
     _source: SourceMap = PrivateAttr(default_factory=SourceMap)
 
+    @model_validator(mode="after")
+    def _chassis_step(self) -> "Scenario":
+        h = self.master.macro_step_s
+        dt = self.units.chassis.parameters.physics_step_s
+        k = h / dt
+        if abs(k - round(k)) > 1e-6 * max(1.0, k) or round(k) < 1:
+            raise ValueError(
+                f"master.macro_step_s = {h:g} s must be a whole multiple of the chassis' physics step "
+                f"(units.chassis.parameters.physics_step_s = {dt:g} s): e.g. {max(1, round(k)) * dt:g} s, or "
+                "set physics_step_s to a divisor of the macro step")
+        return self
+
     @property
     def source(self) -> SourceMap:
         """The file and line map this scenario was loaded from."""
@@ -656,18 +668,21 @@ def _problems_from_validation(exc: ValidationError, src: SourceMap, data: Any) -
     for err in exc.errors(include_url=False):
         raw = tuple(err["loc"])
         loc = _file_loc(raw, data, err["type"])
+        msg = err["msg"]
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+        if not raw:  # a whole-scenario check names its field first: "master.macro_step_s = ..."
+            head = tuple(msg.split(" ", 1)[0].split("."))
+            loc = _file_loc(head, data, "value_error") or loc
         # A list entry of 'default' or a mapping: pydantic reports both union branches.
         if any(isinstance(p, str) and p.startswith("literal['default']") for p in raw) or (
-                "ConnectionSpec" in str(raw[-1]) and err["type"] == "model_type"):
+                raw and "ConnectionSpec" in str(raw[-1]) and err["type"] == "model_type"):
             if isinstance(err.get("input"), dict) or loc in seen:
                 continue
             seen.add(loc)
             problems.append(Problem(_fmt_loc(loc), "each entry is 'default' or a mapping with from, to "
                                     f"(gain, offset optional); got {repr(err.get('input'))[:60]}", src.line(loc)))
             continue
-        msg = err["msg"]
-        if msg.startswith("Value error, "):
-            msg = msg[len("Value error, "):]
         if err["type"] == "extra_forbidden":
             valid = _valid_keys(raw) or []
             close = difflib.get_close_matches(str(raw[-1]), valid, n=1)

@@ -14,8 +14,9 @@ shorter run's end) by linear interpolation:
 Also reported: EF and its deviation from the reference, the interface energy residual
 (J, sum over ports of |running total| at the end), the master's wall time (s), and the
 status: ``ok``, ``diverged`` (the run stopped: non-finite or exploding state, a unit
-error; detected by the run, never a crash of the study) or ``refused`` (the
-combination is not possible, e.g. iterative with a unit that cannot roll back).
+error; detected by the run, never a crash of the study), ``failed`` (any other error
+inside the run, message kept) or ``refused`` (the combination is not possible, e.g.
+iterative with a unit that cannot roll back).
 """
 from __future__ import annotations
 
@@ -96,7 +97,10 @@ def _one(scenario: Scenario, units_factory: Callable[[Scenario], Mapping[str, An
         raise
     except BadInput as exc:  # e.g. CapabilityError: this combination cannot run
         return None, "refused", str(exc)
-    status = "ok" if s.ok else ("interrupted" if s.status == "interrupted" else "diverged")
+    if s.ok or s.status in ("interrupted", "diverged"):
+        status = s.status
+    else:  # a unit error (e.g. an FMU discarding the step) is how a run diverges; anything else failed
+        status = "diverged" if s.stop_reason == "stopped" else "failed"
     return s, status, s.message
 
 

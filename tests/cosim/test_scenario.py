@@ -330,3 +330,22 @@ def test_scenario_models_forbid_extra_everywhere() -> None:
         if d.get("type") == "object" and "properties" in d:
             assert d.get("additionalProperties") is False, name
     assert Scenario.model_config["extra"] == "forbid"
+
+
+def test_macro_step_must_be_a_multiple_of_the_chassis_step(tmp_path: Path) -> None:
+    """The chassis advances in whole physics steps (chassis API): 1.5 ms on 1 ms is refused at the step's line."""
+    p = write(tmp_path, """\
+        master:
+          end_time_s: 1
+          macro_step_s: 1.5e-3
+        road: {type: flat}
+        """)
+    err = problems_of(p)
+    assert err.problems[0].line == 3 and err.problems[0].location == "master.macro_step_s"
+    assert "whole multiple" in err.problems[0].message
+    p = write(tmp_path, """\
+        master: {end_time_s: 1, macro_step_s: 1.5e-3}
+        road: {type: flat}
+        units: {chassis: {parameters: {physics_step_s: 5.0e-4}}}
+        """)
+    assert load_scenario(p).master.macro_step_s == 1.5e-3

@@ -24,7 +24,9 @@ from test_run_fakes import fake_units
 
 
 def flat(end: float = 1.0):
+    # the chassis' physics step must divide every macro step of the study
     return scenario_from_dict({"master": {"end_time_s": end}, "road": {"type": "flat"},
+                               "units": {"chassis": {"parameters": {"physics_step_s": 2.5e-5}}},
                                "outputs": {"variables": ["chassis.hull.*"]}})
 
 
