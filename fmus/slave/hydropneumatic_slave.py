@@ -13,6 +13,7 @@ import json
 import os
 import shutil
 import sys
+import threading
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -57,6 +58,25 @@ def _import_physics():
 
 
 _circuit_mod, L, _interface = _import_physics()
+
+
+def _warm_kernels() -> None:
+    import numpy as np
+
+    c = _circuit_mod.Circuit(np.array([p["default"] for p in _MANIFEST["parameters"]]))
+    c.initialize()
+    c.step(1e-3)
+    c.outputs()
+
+
+# Load (or compile) the numba kernels now, on a plain Python thread. Loaded for the first
+# time from inside pythonfmu's C++ call, they left the heap corrupted at process exit in
+# about 1 run in 3 ("corrupted double-linked list" in libgfortran's atexit); warmed on
+# their own thread, 0 of 16 (see the FMU's closing note). It also moves numba's load or
+# compile time into instantiation, where a sweep expects to pay it.
+_warm = threading.Thread(target=_warm_kernels, name="hydropneumatic-warm")
+_warm.start()
+_warm.join()
 
 
 class Hydropneumatic(Fmi2Slave):
