@@ -37,6 +37,8 @@ from chassis.urdf import JOINT_PITCH, JOINT_WHEEL0, JOINT_X, JOINT_Z, hull_urdf
 __all__ = ["TrackedChassis", "Variable", "ChassisState"]
 
 _N_HULL_JOINTS = 9  # x, z, pitch, six wheels
+# state vector layout: X, Z, pitch, vx, vz, w, q1..q6, qd1..qd6; joint order x, z, pitch, wheels
+_ST_INDEX = np.array([0, 1, 2, 6, 7, 8, 9, 10, 11, 3, 4, 5, 12, 13, 14, 15, 16, 17])
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,7 @@ class TrackedChassis:
         pb.setGravity(0, 0, -p.gravity_m_per_s2, physicsClientId=cid)
         pb.setPhysicsEngineParameter(fixedTimeStep=self._h, numSolverIterations=p.solver_iterations,
                                      numSubSteps=0, deterministicOverlappingPairs=1, erp=p.constraint_erp,
+                                     contactBreakingThreshold=p.contact_breaking_threshold_m,
                                      physicsClientId=cid)
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="chassis_")
         try:
@@ -151,6 +154,7 @@ class TrackedChassis:
         self._static_forces = _static_cylinder_forces(self)
         self._inputs[:6] = self._static_forces
         self._f_cyl[:] = self._static_forces
+        self._getters = self._make_getters()
         self._closed = False
 
     # ---------------------------------------------------------------- API
@@ -173,29 +177,30 @@ class TrackedChassis:
 
     def get_value(self, name: str) -> float:
         """Read an output (or an input's held value) by name."""
-        idx = _INPUT_INDEX.get(name)
-        if idx is not None:
-            return self._inputs[idx]
+        getter = self._getters.get(name)
+        if getter is None:
+            idx = _INPUT_INDEX.get(name)
+            if idx is not None:
+                return self._inputs[idx]
+            raise KeyError(f"chassis variable {name!r} does not exist; see TrackedChassis.variables()")
+        return float(getter())
+
+    def _make_getters(self) -> dict:
         st = self._st
-        if name.startswith("cylinder["):
-            i = self._index(name, 6)
-            if name.endswith("].displacement"):
-                return float(st[6 + i])
-            if name.endswith("].velocity"):
-                return float(st[12 + i])
-        elif name.startswith("wheel[") and name.endswith("].contact_force"):
-            return float(self._impl.wheel_contact_force(self._index(name, 6)))
-        simple = {
+        impl = self._impl
+        g: dict = {}
+        for i in range(6):
+            g[f"cylinder[{i + 1}].displacement"] = (lambda k=6 + i: st[k])
+            g[f"cylinder[{i + 1}].velocity"] = (lambda k=12 + i: st[k])
+            g[f"wheel[{i + 1}].contact_force"] = (lambda k=i: impl.wheel_contact_force(k))
+        g.update({
             "hull.x": lambda: st[0], "hull.vx": lambda: st[3], "hull.z": lambda: st[1] - self._z0,
             "hull.vz": lambda: st[4], "hull.az": lambda: self._acc[0], "hull.pitch": lambda: st[2],
             "hull.pitch_rate": lambda: st[5], "hull.pitch_acc": lambda: self._acc[1],
-            "tension.displacement": lambda: self._impl.tension_displacement(),
-            "tension.velocity": lambda: self._impl.tension_velocity(),
-            "track.tension": lambda: self._impl.track_tension(),
-        }.get(name)
-        if simple is None:
-            raise KeyError(f"chassis variable {name!r} does not exist; see TrackedChassis.variables()")
-        return float(simple())
+            "tension.displacement": impl.tension_displacement, "tension.velocity": impl.tension_velocity,
+            "track.tension": impl.track_tension,
+        })
+        return g
 
     def do_step(self, t: float, h: float) -> None:
         """Advance from t to t + h (s) in physics steps of params.physics_step_s; h a multiple of it."""
@@ -287,22 +292,9 @@ class TrackedChassis:
         self.close()
 
     # ---------------------------------------------------------------- helpers
-    @staticmethod
-    def _index(name: str, n: int) -> int:
-        try:
-            i = int(name[name.index("[") + 1:name.index("]")])
-        except ValueError:
-            raise KeyError(f"chassis variable {name!r}: bad index") from None
-        if not 1 <= i <= n:
-            raise KeyError(f"chassis variable {name!r}: index must be 1..{n}")
-        return i - 1
-
     def _read(self) -> None:
         js = pb.getJointStates(self._body, self._read_joints, physicsClientId=self._cid)
-        st = self._st
-        for k in range(_N_HULL_JOINTS):
-            st[k if k < 3 else k + 3] = js[k][0]
-            st[k + 3 if k < 3 else k + 9] = js[k][1]
+        self._st[_ST_INDEX] = [j[0] for j in js[:_N_HULL_JOINTS]] + [j[1] for j in js[:_N_HULL_JOINTS]]
 
     def _reset_hull(self, *, z0: float, q0: float, vx: float) -> None:
         cid = self._cid

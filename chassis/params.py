@@ -110,6 +110,9 @@ class ChassisParameters(BaseModel):
                                   "hold together at 1 ms, not at 2 ms without substeps)")
     solver_iterations: int = Field(10, ge=1, description="constraint solver iterations (chain: 10 is the fastest "
                                    "setting that holds the chain; band has no PyBullet contacts)")
+    contact_breaking_threshold_m: float = Field(
+        0.005, gt=0, description="distance beyond which PyBullet drops a cached contact point (default 0.02); "
+        "5 mm keeps fewer idle contacts around the chain (~10 % faster, smaller hinge gaps)")
     constraint_erp: float = Field(0.8, gt=0, le=1, description="error reduction of joint constraints (chain "
                                   "hinges, joint limits) per step; PyBullet's default 0.2 lets the chain stretch "
                                   "~2 mm per hinge under tension (idler out by 9 cm), 0.8 keeps it to ~0.2 mm")

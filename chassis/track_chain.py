@@ -35,6 +35,8 @@ from chassis.urdf import IDLER_TRAVEL_M, JOINT_IDLER, JOINT_PITCH, JOINT_SPROCKE
 
 __all__ = ["ChainImpl", "LoopPath", "hinge_points", "closed_hinges"]
 
+# state vector layout of chassis.model (X, Z, pitch, vx, vz, w, q1..q6, qd1..qd6)
+_ST_INDEX = np.array([0, 1, 2, 6, 7, 8, 9, 10, 11, 3, 4, 5, 12, 13, 14, 15, 16, 17])
 _GROUND = 1
 _SHOE = 2
 _WHEEL = 4
@@ -348,12 +350,9 @@ class ChainImpl:
             pb.changeDynamics(g, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=cid)
 
     def _read_all(self) -> None:
-        self._js = pb.getJointStates(self.ch._body, self.ch._read_joints, physicsClientId=self.cid)
-        st = self.ch._st
-        js = self._js
-        for k in range(9):
-            st[k if k < 3 else k + 3] = js[k][0]
-            st[k + 3 if k < 3 else k + 9] = js[k][1]
+        js = pb.getJointStates(self.ch._body, self.ch._read_joints, physicsClientId=self.cid)
+        self._js = js
+        self.ch._st[_ST_INDEX] = [j[0] for j in js[:9]] + [j[1] for j in js[:9]]
 
     def step(self) -> None:
         ch = self.ch
