@@ -18,6 +18,7 @@ __all__ = ["main", "COMMAND_MODULES"]
 # Add a module here when its command lands; order is the order in `cosim --help`.
 COMMAND_MODULES = [
     "cosim.commands.fmu",
+    "cosim.commands.diagnose",
     "cosim.commands.run",
     "cosim.commands.steps",
     "cosim.commands.schema",

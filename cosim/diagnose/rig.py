@@ -36,8 +36,10 @@ Extensions (each relaxes one assumption of the paper's model; flag + own paramet
   spring k = 1/c with damping 2 zeta sqrt(k m): m y'' = F - F_ref - k y - c_d y', the
   cylinder sees x_rel = x - y, v_rel = v - y', the load cell reads F_ref + k y + c_d y'
   (F_ref = (p0 - p_atm) A1: the rig is zeroed at rest). A massless compliance with
-  Stribeck friction is ill-posed (negative damping, several roots), hence the mass.
-  Implicit Euler. Parameters mount_compliance_m_n (c), mount_mass_kg, mount_damping_ratio.
+  Stribeck friction is ill-posed (negative damping, several roots), hence the mass; a
+  mount damping below the Stribeck drop's slope makes the body chatter (stick-slip),
+  hence c_d = 1.5e4 N s/m (assumed). Implicit Euler. Parameters mount_compliance_m_n (c),
+  mount_mass_kg, mount_damping_n_s_m.
 - fluid_inertia: oil mass in the pipe: p2 -= rho l_I / Ac * d(A2 v)/dt. Parameter
   fluid_inertia_length_m (l_I; the pipe's own length is the physical estimate).
 - pressure_dependent_friction: seal normal force grows with gas pressure: Fc and Fs are
@@ -131,7 +133,9 @@ class RigParameters(BaseModel):
     fluid_inertia_length_m: float = Field(default=0.0, ge=0)
     friction_pressure_gain: float = Field(default=0.0)
     mount_mass_kg: float = Field(default=10.0, gt=0, description="cylinder body mass moving on the mount")
-    mount_damping_ratio: float = Field(default=0.1, ge=0, description="mount damping, fraction of critical")
+    mount_damping_n_s_m: float = Field(default=1.5e4, ge=0, description=(
+        "mount damping (assumed, not measured): it must exceed the steepest Stribeck drop "
+        "(Fs - Fc) sqrt(2/e) / vs ~ 1.3e4 N s/m, else the body chatters in stick-slip"))
 
     def vector(self) -> np.ndarray:
         """The parameters as the kernel's float64 vector, in PARAM_NAMES order."""
@@ -177,14 +181,14 @@ def _mixture_phi(p, pt, bulk, alpha):
 
 
 @njit(cache=True)
-def _oil_pressure_compressible(s_old, x_rel, v_rel, h, th):
+def _oil_pressure_compressible(s_old, vol, v_rel, h, th):
     """Implicit-Euler step of the compressible oil chamber; returns (p2, s_new).
 
     Unknown: the pipe inflow q (tank -> chamber) over the step; p2 = p_t - dp_pipe(q) and
-    (s_old + h q) phi(p2) = V2(x_rel). The residual grows monotonically with q.
+    (s_old + h q) phi(p2) = vol, the chamber's geometric volume (m3). The residual grows
+    monotonically with q.
     """
     pt = th[P_TANK]
-    vol = th[P_V2] + th[P_A2] * x_rel
     q = th[P_A2] * v_rel  # the incompressible flow: the root when the mixture is stiff
     lo = -math.inf
     hi = math.inf
@@ -226,9 +230,12 @@ def _oil_pressure_compressible(s_old, x_rel, v_rel, h, th):
 
 
 @njit(cache=True)
-def _point(x_rel, v_rel, acc, h, z_old, temp_old, vg_old, mass, s_old, th, fl):
+def _point(x_rel, v_rel, v_prev, acc, h, z_old, temp_old, vg_old, mass, s_old, th, fl):
     """Evaluate the cylinder at one sample from the previous states (pure: no commit).
 
+    v_prev: the relative velocity at the previous sample; the bristle update uses the
+    step's mean velocity (second order: with the end velocity the stick-phase bristle
+    lags half a step, sigma0 v h / 2, tens of newtons at 1 kHz).
     Returns (F, p1, p2, z_new, temp_new, vg_new, s_new).
     """
     a1 = th[P_A1]
@@ -247,10 +254,15 @@ def _point(x_rel, v_rel, acc, h, z_old, temp_old, vg_old, mass, s_old, th, fl):
     else:
         temp = 1.0
         p1, _ = gas_pressure(x_rel, p0 * mass, v0, a1, th[P_N], vmin)
-    # oil
+    # oil: s_old = (oil amount m3 at tank pressure, chamber volume m3)
     s_new = s_old
     if fl[1] != 0:
-        p2, s_new = _oil_pressure_compressible(s_old, x_rel, v_rel, h, th)
+        # the chamber volume follows the measured velocity, not the displacement: the
+        # displacement sensor's noise, differenced per step, would be a flow noise 30x
+        # larger than the velocity sensor's
+        vol = s_old[1] + th[P_A2] * h * v_rel
+        p2, s_oil = _oil_pressure_compressible(s_old[0], vol, v_rel, h, th)
+        s_new = (s_oil, vol)
     else:
         dp, _ = pipe_pressure_drop(-a2 * v_rel, th[P_RHO], th[P_MU], th[P_D], th[P_L],
                                    th[P_XIO], th[P_XII], th[P_REC], th[P_REB])
@@ -269,7 +281,7 @@ def _point(x_rel, v_rel, acc, h, z_old, temp_old, vg_old, mass, s_old, th, fl):
             scale = 0.05
         fc *= scale
         fs *= scale
-    z = lugre_z_update(z_old, v_rel, h, th[P_S0], fc, fs, th[P_VS])
+    z = lugre_z_update(z_old, 0.5 * (v_rel + v_prev), h, th[P_S0], fc, fs, th[P_VS])
     ff = lugre_force(z, v_rel, th[P_S0], th[P_S1], th[P_S2], fc, fs, th[P_VS])
     fstop, _ = end_stop_force(x_rel, v_rel, th[P_XTOP], th[P_XBOT], th[P_KST], th[P_CST])
     patm = th[P_ATM]
@@ -278,9 +290,9 @@ def _point(x_rel, v_rel, acc, h, z_old, temp_old, vg_old, mass, s_old, th, fl):
 
 
 @njit(cache=True)
-def _mount_residual(u, u_old, y_old, x, v, acc, h, z, temp, vg, mass, s, th, fl, k_m, c_m, m_m, f_ref):
+def _mount_residual(u, u_old, y_old, x, v, v_prev, acc, h, z, temp, vg, mass, s, th, fl, k_m, c_m, m_m, f_ref):
     y = y_old + h * u
-    f = _point(x - y, v - u, acc, h, z, temp, vg, mass, s, th, fl)[0]
+    f = _point(x - y, v - u, v_prev, acc, h, z, temp, vg, mass, s, th, fl)[0]
     return m_m * (u - u_old) / h + k_m * y + c_m * u + f_ref - f
 
 
@@ -295,12 +307,13 @@ def _simulate(x, v, a, h, th, fl, mass0, out_f, out_p1, out_p2):
     f_ref = (th[P_P0] - th[P_ATM]) * th[P_A1]
     vg = th[P_V0] - th[P_A1] * (x[0] - cm * 0.0)
     phi0, _ = _mixture_phi(th[P_TANK], th[P_TANK], th[P_K], th[P_ALPHA])
-    s = th[P_V2] / phi0
+    s = (th[P_V2] / phi0, th[P_V2])
     y_m = 0.0
     u_m = 0.0
+    vr_prev = v[0]
     k_m = 1.0 / cm if cm > 0.0 else 0.0
     m_m = th[P_MM]
-    c_m = 2.0 * th[P_ZM] * math.sqrt(k_m * m_m)
+    c_m = th[P_ZM]
     p0 = th[P_P0]
     denom = p0 - th[P_TANK]
     for k in range(n):
@@ -309,17 +322,17 @@ def _simulate(x, v, a, h, th, fl, mass0, out_f, out_p1, out_p2):
             # Euler in u solved by a bracketed secant (Illinois); the load cell reads
             # F_ref + k y + c u.
             ua = u_m
-            ga = _mount_residual(ua, u_m, y_m, x[k], v[k], a[k], h, z, temp, vg, mass, s, th, fl,
+            ga = _mount_residual(ua, u_m, y_m, x[k], v[k], vr_prev, a[k], h, z, temp, vg, mass, s, th, fl,
                                  k_m, c_m, m_m, f_ref)
             ub = ua - ga / (m_m / h + k_m * h + c_m)
-            gb = _mount_residual(ub, u_m, y_m, x[k], v[k], a[k], h, z, temp, vg, mass, s, th, fl,
+            gb = _mount_residual(ub, u_m, y_m, x[k], v[k], vr_prev, a[k], h, z, temp, vg, mass, s, th, fl,
                                  k_m, c_m, m_m, f_ref)
             side = 0
             for _ in range(60):
                 if gb == 0.0 or abs(ub - ua) < 1e-12:
                     break
                 uc = ub - gb * (ub - ua) / (gb - ga)
-                gc = _mount_residual(uc, u_m, y_m, x[k], v[k], a[k], h, z, temp, vg, mass, s, th, fl,
+                gc = _mount_residual(uc, u_m, y_m, x[k], v[k], vr_prev, a[k], h, z, temp, vg, mass, s, th, fl,
                                      k_m, c_m, m_m, f_ref)
                 if gc * gb < 0.0:
                     ua, ga = ub, gb
@@ -333,10 +346,11 @@ def _simulate(x, v, a, h, th, fl, mass0, out_f, out_p1, out_p2):
                     break
             u_m = ub
             y_m = y_m + h * u_m
-            res = _point(x[k] - y_m, v[k] - u_m, a[k], h, z, temp, vg, mass, s, th, fl)
+            res = _point(x[k] - y_m, v[k] - u_m, vr_prev, a[k], h, z, temp, vg, mass, s, th, fl)
         else:
-            res = _point(x[k], v[k], a[k], h, z, temp, vg, mass, s, th, fl)
+            res = _point(x[k], v[k], vr_prev, a[k], h, z, temp, vg, mass, s, th, fl)
         f, p1, p2, z, temp, vg, s = res
+        vr_prev = v[k] - u_m
         if cm > 0.0:
             f = f_ref + k_m * y_m + c_m * u_m
         out_f[k] = f
