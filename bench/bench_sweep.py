@@ -87,10 +87,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", choices=["auto", "real", "synthetic"], default="auto")
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--end-time", type=float, default=2.0, help="real case: simulated seconds per case")
+    ap.add_argument("--end-time", type=float, default=6.0, help="real case: simulated seconds per case")
     ap.add_argument("--work-s", type=float, default=3.0, help="synthetic case: CPU seconds per case")
     args = ap.parse_args()
 
+    load_start = os.getloadavg()[0]
     kind = args.case
     if kind == "auto":
         try:
@@ -116,9 +117,14 @@ def main() -> None:
         for c in (two, one):
             _sweep_time(c, spec, cases[:2], runner)
         t1, t2, case_times, statuses, util1, util2 = [], [], [], [], [], []
-        for _ in range(args.repeats):
-            w2, ct, st, cpu2 = _sweep_time(two, spec, cases, runner)
-            w1, ct1, st1, cpu1 = _sweep_time(one, spec, cases, runner)
+        for k in range(args.repeats):
+            # alternate which goes first, so a drift in the machine's load biases neither
+            if k % 2 == 0:
+                w2, ct, st, cpu2 = _sweep_time(two, spec, cases, runner)
+                w1, ct1, st1, cpu1 = _sweep_time(one, spec, cases, runner)
+            else:
+                w1, ct1, st1, cpu1 = _sweep_time(one, spec, cases, runner)
+                w2, ct, st, cpu2 = _sweep_time(two, spec, cases, runner)
             t2.append(w2)
             t1.append(w1)
             util2.append(cpu2 / (2 * w2))
@@ -152,6 +158,7 @@ def main() -> None:
         "cluster_start_s": {"2_workers": start_2, "1_worker": start_1},
         "all_ok": all(s == "ok" for s in statuses),
         "cpu_count": os.cpu_count(),
+        "load_avg_1min_at_start": load_start,
         "load_avg_1min_at_end": os.getloadavg()[0],
         "python": platform.python_version(),
     }, indent=2))
