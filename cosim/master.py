@@ -159,6 +159,7 @@ class Core:
         measure_ports: bool,
         event_targets: list[tuple[str, str]],
         feedthrough: Sequence[str] = (),
+        read: Mapping[str, set[str]] | None = None,
     ) -> None:
         self.units = system.units
         self.n_units = len(self.units)
@@ -166,7 +167,16 @@ class Core:
         idx = {n: i for i, n in enumerate(self.unit_names)}
         self.order = order
         vars_ = system.variables
-        self.out_names = [[n for n, v in vars_[u.name].items() if v.causality == "output"] for u in self.units]
+        # outputs read each step: all, or (read given) the connected ones plus those observers need
+        needed: dict[str, set[str]] | None = None
+        if read is not None:
+            needed = {n: set(read.get(n, ())) for n in self.unit_names}
+            for c in system.connections:
+                needed[c.source_unit].add(c.source_var)
+        self.out_names = [
+            [n for n, v in vars_[u.name].items() if v.causality == "output" and (needed is None or n in needed[u.name])]
+            for u in self.units
+        ]
         out_index = [{n: i for i, n in enumerate(names)} for names in self.out_names]
         # driven inputs: connected first (connection order), then event-only ones
         self.in_names: list[list[str]] = [[] for _ in self.units]
@@ -267,6 +277,36 @@ class Core:
         self.getters = [_getter(u, names) for u, names in zip(self.units, self.out_names)]
         self.setters = [_setter(u, names) if names else None for u, names in zip(self.units, self.in_names)]
 
+        self.fast = self.order == 0 and all(m == 1 for m in self.sub) and not self.ports and not self.refresh
+        self.steppers = [_stepper(u) for u in self.units]
+
+    def compile_jacobi_fast(self):
+        """A generated function (t, h) doing one jacobi macro step with constant
+        extrapolation, no sub-steps, ports or feedthrough refresh: the same arithmetic as
+        the general path as straight-line code (no per-step loops over routes, no dicts);
+        call after ``start`` (it binds the history lists)."""
+        ns: dict[str, Any] = {}
+        lines = ["def fast(t, h):"]
+        for u in range(self.n_units):
+            ns[f"H{u}"] = self.hist[u]
+            ns[f"V{u}"] = self.inputs[u]
+            ns[f"S{u}"] = self.setters[u]
+            ns[f"T{u}"] = self.steppers[u]
+            ns[f"G{u}"] = self.getters[u]
+            lines.append(f"    y{u} = H{u}[0]")
+        for u in range(self.n_units):
+            for j, (src, i, g, o, _, ident) in enumerate(self.routes[u]):
+                expr = f"y{src}[{i}]" if ident else f"{g!r} * y{src}[{i}] + {o!r}"
+                lines.append(f"    V{u}[{j}] = {expr}")
+            if self.routes[u]:
+                lines.append(f"    S{u}(V{u})")
+            lines.append(f"    T{u}(t, h)")
+        for u in range(self.n_units):
+            lines.append(f"    H{u}.insert(0, G{u}())")
+            lines.append(f"    del H{u}[{self.keep}:]")
+        exec(compile("\n".join(lines), "<cosim.master jacobi>", "exec"), ns)  # noqa: S102 - generated from our own tables
+        return ns["fast"]
+
     # --- used by the algorithms ---------------------------------------------------------
     def compute_inputs(self, u: int, a: float = 0.0, b: float = 1.0) -> list[Any]:
         """Set ``inputs[u]``'s connected slots from the sources' samples over [a, b] of the step."""
@@ -290,18 +330,18 @@ class Core:
     def advance(self, u: int, t: float, h: float) -> None:
         """Set unit u's inputs and step it over [t, t + h] (in ``sub[u]`` sub-steps)."""
         m = self.sub[u]
-        unit = self.units[u]
+        step = self.steppers[u]
         setter = self.setters[u]
         if m == 1:
             if setter is not None:
                 setter(self.compute_inputs(u))
-            unit.step(t, h)
+            step(t, h)
             return
         hs = h / m
         for k in range(m):
             if setter is not None and (k == 0 or self.order > 0):
                 setter(self.compute_inputs(u, k / m, (k + 1) / m))
-            unit.step(t + k * hs, hs)
+            step(t + k * hs, hs)
 
     def read(self, u: int) -> list[Any]:
         return self.getters[u]()
@@ -382,12 +422,12 @@ class Core:
         self.apply_correction = False
         for _ in range(passes):
             for u in range(self.n_units):
-                self.hist[u] = [self.read(u)]
+                self.hist[u][:] = [self.read(u)]
             for u in range(self.n_units):
                 if self.routes[u]:
                     self.setters[u](self.compute_inputs(u))
         for u in range(self.n_units):
-            self.hist[u] = [self.read(u)]
+            self.hist[u][:] = [self.read(u)]
         self.apply_correction = save
 
     def row(self, t: float) -> list[Any]:
@@ -425,6 +465,11 @@ def _getter(unit: Unit, names: list[str]):
         return make(names)
     get = unit.get
     return lambda: get(names)
+
+
+def _stepper(unit: Unit):
+    make = getattr(unit, "make_stepper", None)
+    return make() if make is not None else unit.step
 
 
 def _setter(unit: Unit, names: list[str]):
@@ -527,6 +572,24 @@ class Master:
                 targets.append((e.unit, e.variable))
         return targets
 
+    def _observed_outputs(self) -> dict[str, set[str]] | None:
+        """Outputs the observers need, by unit (None: all). An observer may define
+        ``needs(available) -> list[str] | None`` naming the ``unit.variable`` columns it
+        reads; without it, or returning None, every output is read every step."""
+        out: dict[str, set[str]] = {}
+        available = [f"{u}.{n}" for u, vs in self.system.variables.items() for n in vs]
+        for ob in self.observers:
+            needs = getattr(ob, "needs", None)
+            names = needs(available) if needs is not None else None
+            if names is None:
+                return None
+            for ref in names:
+                if ref == "time" or "." not in ref:
+                    continue
+                u, _, var = ref.partition(".")
+                out.setdefault(u, set()).add(var)
+        return out
+
     def n_steps(self, t_end: float) -> int:
         """Number of macro steps to reach t_end (s) from t0 without passing it."""
         if not math.isfinite(t_end) or t_end < self.t0:
@@ -546,6 +609,7 @@ class Master:
         try:
             core = Core(
                 self.system,
+                read=self._observed_outputs(),
                 order=self.order,
                 substeps=self.substeps,
                 correction=self.correction,
@@ -554,11 +618,11 @@ class Master:
                 feedthrough=self.feedthrough,
             )
             self.core = core
-            self.algorithm.bind(core)
             for u in units:
                 started.append(u)
                 u.setup(t0)
             core.bind_io()
+            self.algorithm.bind(core)
             for u in units:
                 u.initialize()
             core.start(h)
@@ -580,6 +644,7 @@ class Master:
             events = [(self._event_step(e), core.unit_names.index(e.unit), e) for e in self.events]
             ev_i, n_ev = 0, len(events)
             do_step = self.algorithm.do_step
+            fast = core.compile_jacobi_fast() if (core.fast and type(self.algorithm).__name__ == "Jacobi") else None
             inputs, in_slot = core.inputs, core.in_slot
             for n in range(n_total):
                 t = t0 + n * h
@@ -588,7 +653,10 @@ class Master:
                     inputs[u][in_slot[u][e.variable]] = e.value
                     core.setters[u](inputs[u])
                     ev_i += 1
-                do_step(core, n, t, h)
+                if fast is not None:
+                    fast(t, h)
+                else:
+                    do_step(core, n, t, h)
                 if observers:
                     t1 = t0 + (n + 1) * h
                     row = core.row(t1)

@@ -3,7 +3,8 @@
 ``start(info)`` receives :class:`cosim.master.RunInfo` (the row's columns, the time grid);
 ``observe(n, t, row)`` is called at t0 (n = 0) and after every macro step with the row
 at t_n (s); ``row`` is shared and must not be changed or kept (copy what you need);
-``finish(result)`` is called once, also after a failure or Ctrl-C, with the RunResult.
+``needs(available)`` (optional) names the columns it reads so the master can skip
+the rest; ``finish(result)`` is called once, also after a failure or Ctrl-C, with the RunResult.
 """
 from __future__ import annotations
 
@@ -14,6 +15,13 @@ __all__ = ["Observer", "column_index"]
 
 class Observer:
     """Base class with no-op hooks."""
+
+    def needs(self, available: list[str]) -> list[str] | None:
+        """The ``unit.variable`` columns this observer reads (None: all outputs).
+
+        The master reads only the outputs that connections or observers need, so
+        naming them saves FMU calls every step."""
+        return None
 
     def start(self, info: Any) -> None:
         """Learn the columns (info.columns) before the first row."""

@@ -32,6 +32,9 @@ class Breakdowns(Observer):
         self._open: list[dict | None] = []
         self._t = 0.0
 
+    def needs(self, available: list[str]) -> list[str] | None:
+        return [f"{self.unit}.{self.pattern.format(i=i)}" for i in self.cylinders]
+
     def start(self, info: Any) -> None:
         self._idx = [
             column_index(info.columns, f"{self.unit}.{self.pattern.format(i=i)}", "Breakdowns") for i in self.cylinders

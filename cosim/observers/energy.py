@@ -25,6 +25,9 @@ class InterfaceEnergy(Observer):
         self._peak_total: list[float] = []
         self._total: list[float] = []
 
+    def needs(self, available: list[str]) -> list[str] | None:
+        return []  # the port columns are always in the row
+
     def start(self, info: Any) -> None:
         self.ports = list(info.ports)
         cols = info.columns

@@ -36,6 +36,9 @@ class MemoryRecorder(Observer):
         self._idx: list[int] | None = None
         self.result: Any = None
 
+    def needs(self, available: list[str]) -> list[str] | None:
+        return None if self.wanted is None else list(self.wanted)
+
     def start(self, info: Any) -> None:
         if self.wanted is None:
             self.columns = list(info.columns)
@@ -98,6 +101,9 @@ class Recorder(Observer):
         self._writer = None
         self._parts: Path | None = None
         self._nparts = 0
+
+    def needs(self, available: list[str]) -> list[str] | None:
+        return None if self.wanted is None else list(self.wanted)
 
     def start(self, info: Any) -> None:
         from cosim.observers.base import column_index

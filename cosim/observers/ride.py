@@ -80,6 +80,9 @@ class RideMetrics(Observer):
         self._first_t: float | None = None
         self._last_t: float | None = None
 
+    def needs(self, available: list[str]) -> list[str] | None:
+        return list(self.names)
+
     def start(self, info: Any) -> None:
         self._idx = [column_index(info.columns, c, "RideMetrics") for c in self.names]
         self._acc = [_Acc() for _ in range(4)]

@@ -123,6 +123,10 @@ class UnitBase(ABC):
         """End the simulation and release resources; idempotent."""
 
     # --- fast paths (override for speed) -------------------------------------------
+    def make_stepper(self) -> Callable[[float, float], None]:
+        """A callable (t, h) doing ``step``; the master calls it every (sub)step."""
+        return self.step
+
     def make_getter(self, names: Sequence[str]) -> Callable[[], list[Value]]:
         """A callable returning the current values of ``names`` as a new list."""
         names = list(names)

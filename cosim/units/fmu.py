@@ -165,6 +165,8 @@ class FMUUnit(UnitBase):
         self._t = 0.0
         self._initialized = False
         self._broken = 0  # 3: an FMI call returned Error, 4: Fatal
+        self._raw_fns: dict[str, Any] = {}
+        self._cp = None  # the instance as a c_void_p (raw calls)
         self._do_step = None
 
     # --- model description ---------------------------------------------------------
@@ -211,6 +213,17 @@ class FMUUnit(UnitBase):
 
     def _fn(self, function: str):
         return self._fmu._functions[function]
+
+    def _raw(self, function: str):
+        """The C function without ctypes argument conversion (about 1.5 us less per call):
+        callers pass ctypes objects only (c_void_p instance, arrays, c_size_t, c_double)."""
+        f = self._raw_fns.get(function)
+        if f is None:
+            f = self._fmu.dll[function]  # a new function object: fmpy's keeps its argtypes
+            f.restype = ctypes.c_int
+            f.argtypes = None
+            self._raw_fns[function] = f
+        return f
 
     # --- lifecycle ---------------------------------------------------------------------
     def _loggers(self):
@@ -268,6 +281,9 @@ class FMUUnit(UnitBase):
         if not self._c:
             self._c = None
             raise FMICallError(instance=self.name, function="instantiate", status="NULL instance", log=" | ".join(self.log))
+        self._cp = ctypes.c_void_p(self._c)
+        if not self.fmi3:
+            self._do_step = self._raw("fmi2DoStep")
         if self.fmi3:
             self._call("fmi3EnterInitializationMode", self._c, False, 0.0, self._t, False, 0.0)
             self._prepare_step3()
@@ -280,8 +296,6 @@ class FMUUnit(UnitBase):
     def initialize(self) -> None:
         self._call("fmi3ExitInitializationMode" if self.fmi3 else "fmi2ExitInitializationMode", self._c)
         self._initialized = True
-        if not self.fmi3:
-            self._do_step = self._fn("fmi2DoStep")
 
     def terminate(self) -> None:
         if self._c is None:
@@ -319,9 +333,26 @@ class FMUUnit(UnitBase):
                     f"{self.name}: the FMU asked to terminate at t = {self._last.value:.9g} s", unit=self.name, time=self._last.value
                 )
             return
-        st = self._do_step(self._c, t, h, 1)
+        st = self._do_step(self._cp, ctypes.c_double(t), ctypes.c_double(h), 1)
         if st:
             self._check("fmi2DoStep", st)
+
+    def make_stepper(self):
+        if self.fmi3:
+            return self.step
+        raw, cp, check, c_double = self._do_step, self._cp, self._check, ctypes.c_double
+        unit = self
+        cache = [None, None]  # last h and its c_double: h rarely changes
+
+        def step2(t: float, h: float) -> None:
+            unit._t = t
+            if h != cache[0]:
+                cache[0], cache[1] = h, c_double(h)
+            st = raw(cp, c_double(t), cache[1], 1)
+            if st:
+                check("fmi2DoStep", st)
+
+        return step2
 
     # --- values ------------------------------------------------------------------------
     def _typed_groups(self, names: Sequence[str]) -> dict[str, tuple[list[int], list[int]]]:
@@ -351,9 +382,9 @@ class FMUUnit(UnitBase):
             n = len(vrs)
             vr_arr = (ctypes.c_uint32 * n)(*vrs)
             val_arr = (ctype * n)()
-            calls.append((fname, self._fn(fname), vr_arr, n, val_arr, positions, typ, nvals))
+            calls.append((fname, self._raw(fname), vr_arr, ctypes.c_size_t(n), val_arr, positions, typ, nvals))
         check = self._check
-        c = self._c
+        c = self._cp
         if len(calls) == 1 and calls[0][6] == "Real":
             fname, fn, vr_arr, n, val_arr, _, _, nvals = calls[0]
             if nvals:
@@ -398,9 +429,9 @@ class FMUUnit(UnitBase):
         for typ, (positions, vrs) in groups.items():
             fname, ctype, nvals = self._io(typ, True)
             n = len(vrs)
-            calls.append((fname, self._fn(fname), (ctypes.c_uint32 * n)(*vrs), n, (ctype * n)(), positions, typ, nvals))
+            calls.append((fname, self._raw(fname), (ctypes.c_uint32 * n)(*vrs), ctypes.c_size_t(n), (ctype * n)(), positions, typ, nvals))
         check = self._check
-        c = self._c
+        c = self._cp
         if len(calls) == 1 and calls[0][6] == "Real" and not calls[0][7]:
             fname, fn, vr_arr, n, val_arr, _, _, _ = calls[0]
 

@@ -22,6 +22,7 @@ Units of the split:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -80,6 +81,8 @@ class LinearUnit(UnitBase):
         self._vars = {n: VariableInfo(n, "input", "Real", u) for n, u in inputs}
         self._vars.update({n: VariableInfo(n, "output", "Real", u) for n, u in outputs})
         self._fail_at = fail_at_time_s
+        self._out_fn = _affine_fn(self._c, self._d)
+        self._step_fns: dict[float, Any] = {}
         self._cache: dict[float, tuple[list[list[float]], list[list[float]]]] = {}
         self.steps_taken = 0
 
@@ -97,11 +100,7 @@ class LinearUnit(UnitBase):
                 raise UnitError(f"{self.name}: no input named {k!r}", unit=self.name) from None
 
     def _outputs(self) -> list[float]:
-        x, u = self._x, self._u
-        return [
-            sum(ci * xi for ci, xi in zip(crow, x)) + sum(di * ui for di, ui in zip(drow, u))
-            for crow, drow in zip(self._c, self._d)
-        ]
+        return self._out_fn(self._x, self._u)
 
     def get(self, names: list[str]) -> list[Value]:
         y = self._outputs()
@@ -118,6 +117,15 @@ class LinearUnit(UnitBase):
     def make_getter(self, names: Sequence[str]):
         if list(names) == self._out_names:
             return self._outputs
+        if all(n in self._out_index for n in names):
+            idx = [self._out_index[n] for n in names]
+            outputs = self._outputs
+
+            def subset() -> list[Value]:
+                y = outputs()
+                return [y[k] for k in idx]
+
+            return subset
         return super().make_getter(names)
 
     def make_setter(self, names: Sequence[str]):
@@ -145,12 +153,10 @@ class LinearUnit(UnitBase):
     def step(self, t: float, h: float) -> None:
         if self._fail_at is not None and t + h > self._fail_at:
             raise UnitError(f"{self.name}: scripted failure at t = {t:.6g} s", unit=self.name, time=t)
-        ad, bd = self._transition(h)
-        x, u = self._x, self._u
-        self._x = [
-            sum(ai * xi for ai, xi in zip(arow, x)) + sum(bi * ui for bi, ui in zip(brow, u))
-            for arow, brow in zip(ad, bd)
-        ]
+        fn = self._step_fns.get(h)
+        if fn is None:
+            fn = self._step_fns[h] = _affine_fn(*self._transition(h))
+        self._x = fn(self._x, self._u)
         self.steps_taken += 1
 
     def save_state(self) -> object:
@@ -167,6 +173,17 @@ class LinearUnit(UnitBase):
     def state(self) -> list[float]:
         """The current state vector (copy)."""
         return list(self._x)
+
+
+def _affine_fn(m: Sequence[Sequence[float]], n: Sequence[Sequence[float]]):
+    """``lambda x, u: M x + N u`` as generated straight-line code (plain floats, no numpy:
+    on 2-4 element vectors that is several times faster)."""
+    rows = []
+    for mrow, nrow in zip(m, n):
+        terms = [f"{c!r} * x[{i}]" for i, c in enumerate(mrow) if c != 0.0]
+        terms += [f"{c!r} * u[{i}]" for i, c in enumerate(nrow) if c != 0.0]
+        rows.append(" + ".join(terms) if terms else "0.0")
+    return eval(f"lambda x, u: [{', '.join(rows)}]")  # noqa: S307 - generated from numbers only
 
 
 class TwoMassParameters(BaseModel):
