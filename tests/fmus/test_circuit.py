@@ -32,6 +32,13 @@ def _set_cylinders(c: Circuit, x: float, v: float) -> None:
         c.set_input(L.IN_V + i, v)
 
 
+def _set_mode(c: Circuit, valves: tuple, pump: int) -> None:
+    """Valve commands A..D (1 open) and the pump command."""
+    for iv, cmd in enumerate(valves):
+        c.set_input(L.IN_VALVE + iv, cmd)
+    c.set_input(L.IN_PUMP, pump)
+
+
 def _out(c: Circuit, cyl: int, slot: int) -> float:
     return float(c.outputs()[cyl * L.OUT_CYL_STRIDE + slot])
 
@@ -172,9 +179,7 @@ def test_oil_is_conserved_through_mode_changes():
     h = 2e-3
     n = 0
     for mode in modes:
-        for iv in range(4):
-            c.set_input(L.IN_VALVE + iv, mode[iv])
-        c.set_input(L.IN_PUMP, mode[4])
+        _set_mode(c, mode[:4], mode[4])
         for _ in range(250):
             amp = rng.uniform(0.0, 0.03)
             _set_cylinders(c, amp * math.sin(3.0 * n * h), 3.0 * amp * math.cos(3.0 * n * h))
@@ -191,9 +196,7 @@ def test_lift_mode_is_capped_by_relief_valve():
     """Pump into blocked chambers (x held): pressure rises until the relief valve passes
     the whole pump flow, i.e. settles at p_tank + p_crack + Q_pump / gain."""
     c = _circuit()
-    for iv, cmd in enumerate((1, 0, 1, 0)):
-        c.set_input(L.IN_VALVE + iv, cmd)
-    c.set_input(L.IN_PUMP, 1)
+    _set_mode(c, (1, 0, 1, 0), 1)
     for _ in range(4000):
         c.step(5e-3)
     expect = P.tank_pressure + P.relief_pressure + P.pump_flow / P.relief_gain
@@ -203,18 +206,15 @@ def test_lift_mode_is_capped_by_relief_valve():
 
 
 def test_hold_mode_keeps_wheels_on_accumulator():
-    """With every valve shut the line and accumulator A form a closed gas spring: pulling
-    oil out of it by extending the cylinders lowers its pressure as the accumulator's
-    polytropic law says (independent: gas volume change = oil volume drawn)."""
+    """With every valve shut the line and accumulator A form a closed gas spring:
+    compressing the cylinders draws oil into their growing annuli, so the accumulator's
+    gas expands and its pressure falls as its polytropic law says (independent: gas
+    volume change = oil volume drawn)."""
     c = _circuit()
-    for iv, cmd in enumerate((1, 0, 1, 0)):
-        c.set_input(L.IN_VALVE + iv, cmd)
-    c.set_input(L.IN_PUMP, 1)
+    _set_mode(c, (1, 0, 1, 0), 1)
     for _ in range(300):
         c.step(1e-2)
-    for iv in range(4):
-        c.set_input(L.IN_VALVE + iv, 0)
-    c.set_input(L.IN_PUMP, 0)
+    _set_mode(c, (0, 0, 0, 0), 0)
     for _ in range(100):
         c.step(1e-2)
     p_before = float(c.outputs()[L.OUT_ACC_A_PRESSURE])
