@@ -290,7 +290,7 @@ def _medians(tasks: dict, rounds: int, steps: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--steps", type=int, default=50000)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--macro-step", type=float, default=1e-3)
     ap.add_argument("--fmu-a", type=Path, default=None)

@@ -277,34 +277,58 @@ class Core:
         self.getters = [_getter(u, names) for u, names in zip(self.units, self.out_names)]
         self.setters = [_setter(u, names) if names else None for u, names in zip(self.units, self.in_names)]
 
-        self.fast = self.order == 0 and all(m == 1 for m in self.sub) and not self.ports and not self.refresh
+        self.fast_ok = all(m == 1 for m in self.sub) and not self.ports
         self.steppers = [_stepper(u) for u in self.units]
 
-    def compile_jacobi_fast(self):
-        """A generated function (t, h) doing one jacobi macro step with constant
-        extrapolation, no sub-steps, ports or feedthrough refresh: the same arithmetic as
-        the general path as straight-line code (no per-step loops over routes, no dicts);
-        call after ``start`` (it binds the history lists)."""
-        ns: dict[str, Any] = {}
+    def compile_fast(self, seq: Sequence[int], sequential: bool):
+        """A generated function (t, h) doing one macro step as straight-line code.
+
+        seq: the units in stepping order; sequential: False for jacobi (every unit's
+        inputs from the samples at t_n and before), True for gauss-seidel (a unit
+        published earlier in seq is a fresh sample at t_n+1 for the later ones). Same
+        arithmetic as the general path (weights from ``mean_weights`` over the whole
+        step, feedthrough refresh at the end); only for a full history (n >= order),
+        one sub-step per unit and no power ports (``fast_ok``). Binds the history lists.
+        """
+        ns: dict[str, Any] = {"_refresh": self.refresh_outputs}
         lines = ["def fast(t, h):"]
+        done: set[int] = set()
+        order = self.order
         for u in range(self.n_units):
             ns[f"H{u}"] = self.hist[u]
             ns[f"V{u}"] = self.inputs[u]
             ns[f"S{u}"] = self.setters[u]
             ns[f"T{u}"] = self.steppers[u]
             ns[f"G{u}"] = self.getters[u]
-            lines.append(f"    y{u} = H{u}[0]")
-        for u in range(self.n_units):
-            for j, (src, i, g, o, _, ident) in enumerate(self.routes[u]):
-                expr = f"y{src}[{i}]" if ident else f"{g!r} * y{src}[{i}] + {o!r}"
-                lines.append(f"    V{u}[{j}] = {expr}")
+
+        def publish(u: int) -> None:
+            lines.append(f"    H{u}.insert(0, G{u}())")
+            lines.append(f"    del H{u}[{self.keep}:]")
+
+        for u in seq:
+            for j, (src, i, g, o, real, ident) in enumerate(self.routes[u]):
+                fresh = sequential and src in done
+                if order == 0 or not real:
+                    x = f"H{src}[0][{i}]"
+                else:
+                    w = mean_weights(order + 1, fresh)
+                    x = " + ".join(f"{wq!r} * H{src}[{q}][{i}]" for q, wq in enumerate(w))
+                lines.append(f"    V{u}[{j}] = {x if ident else f'{g!r} * ({x}) + {o!r}'}")
             if self.routes[u]:
                 lines.append(f"    S{u}(V{u})")
             lines.append(f"    T{u}(t, h)")
-        for u in range(self.n_units):
-            lines.append(f"    H{u}.insert(0, G{u}())")
-            lines.append(f"    del H{u}[{self.keep}:]")
-        exec(compile("\n".join(lines), "<cosim.master jacobi>", "exec"), ns)  # noqa: S102 - generated from our own tables
+            if sequential:
+                publish(u)
+                done.add(u)
+        if not sequential:
+            for u in seq:
+                publish(u)
+        if self.refresh:
+            lines.append("    _refresh([" + ", ".join(f"H{u}[0]" for u in range(self.n_units)) + "])")
+            for u in self.refresh:
+                lines.append(f"    H{u}[0] = _R[{u}]")
+            ns["_R"] = self._refreshed
+        exec(compile("\n".join(lines), "<cosim.master fast step>", "exec"), ns)  # noqa: S102 - generated from our own tables
         return ns["fast"]
 
     # --- used by the algorithms ---------------------------------------------------------
@@ -644,10 +668,14 @@ class Master:
             events = [(self._event_step(e), core.unit_names.index(e.unit), e) for e in self.events]
             ev_i, n_ev = 0, len(events)
             do_step = self.algorithm.do_step
-            fast = core.compile_jacobi_fast() if (core.fast and type(self.algorithm).__name__ == "Jacobi") else None
+            fast = None
+            compile_at = core.order if core.fast_ok else -1
+            compile_fast = getattr(self.algorithm, "compile", None)
             inputs, in_slot = core.inputs, core.in_slot
             for n in range(n_total):
                 t = t0 + n * h
+                if n == compile_at and compile_fast is not None:
+                    fast = compile_fast(core)
                 while ev_i < n_ev and events[ev_i][0] <= n:
                     _, u, e = events[ev_i]
                     inputs[u][in_slot[u][e.variable]] = e.value

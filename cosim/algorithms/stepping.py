@@ -41,6 +41,11 @@ class Algorithm:
     def do_step(self, core: "Core", n: int, t: float, h: float) -> None:  # pragma: no cover
         raise NotImplementedError
 
+    def compile(self, core: "Core"):
+        """A generated (t, h) step function doing what do_step does, or None (the master
+        asks once the extrapolation history is full and when core.fast_ok)."""
+        return None
+
     def describe(self) -> dict:
         return {"name": self.name}
 
@@ -50,6 +55,9 @@ class Jacobi(Algorithm):
     """All units step in parallel from extrapolated inputs."""
 
     name = "jacobi"
+
+    def compile(self, core: "Core"):
+        return core.compile_fast(range(core.n_units), False)
 
     def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
         advance, read = core.advance, core.read
@@ -83,6 +91,9 @@ class GaussSeidel(Algorithm):
                 field="algorithm.order",
             )
         self._seq = [known.index(x) for x in names]
+
+    def compile(self, core: "Core"):
+        return core.compile_fast(self._seq, True)
 
     def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
         advance, read, publish = core.advance, core.read, core.publish

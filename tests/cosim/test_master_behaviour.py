@@ -152,3 +152,27 @@ def test_keyboard_interrupt_keeps_rows(tmp_path):
     r = Master(system, macro_step=1e-3, observers=[Recorder(path, flush_every=500), CtrlC()]).run(5.0)
     assert r.status == "interrupted"
     assert len(read_recording(path)) == 1235
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+@pytest.mark.parametrize("extrapolation", ["constant", "linear", "quadratic"])
+def test_generated_fast_step_equals_general_path(algorithm, extrapolation):
+    """The generated straight-line step must do the general path's arithmetic exactly:
+    the same run with code generation disabled gives bit-identical rows."""
+    from cosim.algorithms import GaussSeidel, Jacobi
+
+    class NoCompile:
+        def compile(self, core):
+            return None
+
+    cls = Jacobi if algorithm == "jacobi" else GaussSeidel
+    slow_cls = type("Slow" + cls.__name__, (NoCompile, cls), {})
+
+    def rows(alg):
+        system, _, _ = build_system(coupling="force-displacement")
+        rec = MemoryRecorder()
+        r = Master(system, algorithm=alg, macro_step=2e-3, extrapolation=extrapolation, feedthrough=["mass2"], observers=[rec]).run(0.5)
+        assert r.ok
+        return rec.rows
+
+    assert rows(cls()) == rows(slow_cls())
