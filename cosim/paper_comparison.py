@@ -152,6 +152,13 @@ def load_sweep_data(folder: str | Path, param: str) -> SweepData | None:
     return SweepData(folder=folder, param=param, rows=rows)
 
 
+def _sign(event: Mapping[str, Any]) -> int:
+    """+1 top stop (positive breakdown), -1 bottom stop (negative), 0 unknown."""
+    if "value" in event:
+        return 1 if event["value"] > 0 else -1 if event["value"] < 0 else 0
+    return {"top": 1, "bottom": -1}.get(str(event.get("stop")), 0)
+
+
 def _fmt(x: float | None, nd: int = 2) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{x:.{nd}f}"
 
@@ -277,9 +284,9 @@ def _chamber(data: SweepData | None, notes: Mapping[str, str]) -> list[Verdict]:
                            "4 m/s2 at 12.21 s", "no results", CRITERIA["peak_acc_40"], None,
                            notes.get("peak_acc_40", "")))
     else:
-        tops = sorted({e["cylinder"] for e in r40["breakdowns"] if e.get("value", 0) > 0})
-        bottoms = sorted({e["cylinder"] for e in r40["breakdowns"] if e.get("value", 0) < 0})
-        first = min((e for e in r40["breakdowns"] if e.get("value", 0) > 0), key=lambda e: e["start_s"], default=None)
+        tops = sorted({e["cylinder"] for e in r40["breakdowns"] if _sign(e) > 0})
+        bottoms = sorted({e["cylinder"] for e in r40["breakdowns"] if _sign(e) < 0})
+        first = min((e for e in r40["breakdowns"] if _sign(e) > 0), key=lambda e: e["start_s"], default=None)
         ours = f"top stop at cylinders {tops or 'none'}, bottom at {bottoms or 'none'}"
         if first:
             ours += f"; first top stop: cylinder {first['cylinder']} at t = {first['start_s']:.2f} s"
@@ -301,8 +308,8 @@ def _chamber(data: SweepData | None, notes: Mapping[str, str]) -> list[Verdict]:
                            "slack track (trapezoid)", "bottom stop, cylinders 5, 6", "no results",
                            CRITERIA["breakdown_110"], None, notes.get("breakdown_110", "")))
     else:
-        bottoms = sorted({e["cylinder"] for e in r110["breakdowns"] if e.get("value", 0) < 0})
-        tops = sorted({e["cylinder"] for e in r110["breakdowns"] if e.get("value", 0) > 0})
+        bottoms = sorted({e["cylinder"] for e in r110["breakdowns"] if _sign(e) < 0})
+        tops = sorted({e["cylinder"] for e in r110["breakdowns"] if _sign(e) > 0})
         out.append(Verdict("breakdown_110", "chamber", "L = 110 mm: negative breakdown at the 5th and 6th wheels, "
                            "slack track (trapezoid)", "bottom stop, cylinders 5, 6",
                            f"bottom stop at cylinders {bottoms or 'none'}, top at {tops or 'none'}",

@@ -4,7 +4,9 @@ whatever the case runner wrote).
 
 sweep.csv columns: one per swept parameter (named by its dotted path, value in the
 scenario's units: SI), then ``scenario, EF, CF_BA, CF_BD, CF_AA, CF_PA,
-peak_bounce_acc`` (m/s2), ``breakdowns`` (JSON list of the run's breakdown events),
+peak_bounce_acc`` (m/s2), ``breakdowns`` (JSON list of the run's breakdowns: its
+``breakdown_episodes`` when the summary has them, chatter at a stop merged, else its
+``breakdowns`` events; each with cylinder, stop top|bottom, start_s, end_s),
 ``wall_time_s`` (s, the case on its worker), ``status`` (``ok`` or the error, one line)
 and ``case`` (the case's folder name). Floats are written with repr, so they read
 back bit-exact.
@@ -122,6 +124,8 @@ class ResultStore:
         row = {p: format_value(v) for p, v in case.values.items()}
         for col in METRIC_COLUMNS:
             row[col] = _cell(summary.get(col))
+        if "breakdown_episodes" in summary:  # stop chatter merged: one entry per stay at a stop
+            row["breakdowns"] = _cell(summary["breakdown_episodes"])
         row["scenario"] = case.scenario
         row["wall_time_s"] = _cell(float(result["wall_time_s"]))
         row["status"] = result["status"]

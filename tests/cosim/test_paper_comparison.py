@@ -67,7 +67,7 @@ def _paperlike(root: Path, *, ef15=(21.25, 11.34), flows=(1e-5, 8e-5, 9e-5), bd4
                 r["bd"] = [{"cylinder": bd40, "stop": "top", "value": 1, "start_s": 12.0}]
                 r["acc"] = 4.2
             if b == "trapezoid" and L == 0.11:
-                r["bd"] = [{"cylinder": c, "stop": "bottom", "value": -1, "start_s": 13.0} for c in (5, 6)]
+                r["bd"] = [{"cylinder": c, "stop": "bottom", "start_s": 13.0} for c in (5, 6)]  # episode form: no value
             rows.append(r)
     es = {f"hydraulics.cylinder[{i}].end_stop": np.where((T > 12) & (T < 12.3) & (i == 4), 1, 0) for i in range(1, 7)}
     _write(root / "gas-chamber-length", CHAMBER, rows,
