@@ -219,9 +219,9 @@ class TrackedChassis:
     def static_cylinder_forces(self) -> list[float]:
         """Cylinder forces (N, compression positive) that hold the hull at rest where it starts.
 
-        Each wheel carries its share of the hull weight, hull_mass g / 6, plus the pull of
-        the track tension at its wheel (band formula, T from the initial tension.force;
-        the end wheels take ~T sin(run angle)). These are the default inputs: a run-in with
+        Each wheel carries its share of the hull weight and of what hangs on the hull (top
+        run, idler, sprocket), plus the pull of the track tension at its wheel (band formula,
+        T from the initial tension.force; the end wheels take ~T sin(run angle)). These are the default inputs: a run-in with
         a suspension that gives these forces at static_compression_m starts in equilibrium.
         """
         return list(self._static_forces)
@@ -313,10 +313,11 @@ def _static_cylinder_forces(ch: TrackedChassis) -> list[float]:
     idl = np.zeros(2)
     no_road_x = np.array([-1e3, 1e3])
     no_road_z = np.array([-1e2, -1e2])
-    band_forces(ch._st, np.zeros(6), p.band_tension_per_tension_force * ch._inputs[6], geo.hx, geo.hz0,
+    band_forces(ch._st, np.zeros(6), p.band_tension_per_tension_force * ch._inputs[6], geo.top_weight,
+                geo.hx, geo.hz0,
                 geo.radius, geo.body, geo.lower_run, geo.ground_lever_z, no_road_x, no_road_z,
                 np.zeros(2, dtype=np.int64), 0.0, 0.0, 0.0, q, wf, idl)
-    share = p.hull_mass_kg * p.gravity_m_per_s2 / 6.0
+    share = (p.hull_mass_kg * p.gravity_m_per_s2 + geo.top_weight) / 6.0
     return [share + float(q[3 + i]) for i in range(6)]
 
 
@@ -342,7 +343,7 @@ class _BandImpl:
         self.wf = np.zeros(6)
         self.idl = np.zeros(2)
         g = p.gravity_m_per_s2
-        wheel_load = p.hull_mass_kg * g / 6.0 + p.wheel_assembly_mass_kg * g
+        wheel_load = (p.hull_mass_kg * g + self.geo.top_weight) / 6.0 + p.wheel_assembly_mass_kg * g
         sag = wheel_load / p.band_contact_stiffness_n_per_m
         q0 = p.static_compression_m
         z0 = -sag + self.geo.radius[0] - p.wheel_centre_z_m - q0
@@ -363,7 +364,7 @@ class _BandImpl:
         ch = self.ch
         p = ch.params
         g = self.geo
-        band_forces(ch._st, ch._f_cyl, p.band_tension_per_tension_force * max(ch._inputs[6], 0.0),
+        band_forces(ch._st, ch._f_cyl, p.band_tension_per_tension_force * max(ch._inputs[6], 0.0), g.top_weight,
                     g.hx, g.hz0, g.radius, g.body, g.lower_run, g.ground_lever_z, self.px, self.pz, self.convex,
                     p.band_contact_stiffness_n_per_m, p.band_contact_damping_ns_per_m, p.band_span_damping_ns_per_m,
                     self.q, self.wf, self.idl)
@@ -371,7 +372,7 @@ class _BandImpl:
     def step(self) -> None:
         ch = self.ch
         g = self.geo
-        band_forces(ch._st, ch._f_cyl, self.t_per_f * max(ch._inputs[6], 0.0),
+        band_forces(ch._st, ch._f_cyl, self.t_per_f * max(ch._inputs[6], 0.0), g.top_weight,
                     g.hx, g.hz0, g.radius, g.body, g.lower_run, g.ground_lever_z, self.px, self.pz, self.convex,
                     self.k_c, self.c_c, self.c_span, self.q, self.wf, self.idl)
         pb.setJointMotorControlArray(ch._body, self._ctrl, self._torque, forces=self.q[1:].tolist(),

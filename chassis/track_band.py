@@ -14,11 +14,11 @@ What it keeps (and how):
 - Track tension as a force: T = band_tension_per_tension_force x tension.force (input);
   the idler stays fixed in the hull, its displacement output is the one that keeps the
   band length constant (half the change of the centre-polygon length), kinematic only.
-- Tension on the wheels: a wheel the band wraps from below is pulled towards its two
-  neighbours with T (the end wheels up towards idler and sprocket); the hull takes the
+- Tension on the wheels: a wheel the band wraps from below is pulled along both spans
+  leaving it with T (the end wheels up towards idler and sprocket); the hull takes the
   reaction at idler and sprocket. This loads the suspension by ~2 T sin(run angle), as
-  the chain does.
-Not kept: band mass, shoe chatter, slack-track dynamics (the tension is set, not solved). Contacts are frictionless: traction is what the speed control
+  the chain does; and the weight of the top run, idler and sprocket hangs on the hull there.
+Not kept: the rest of the band's mass, shoe chatter, slack-track dynamics (the tension is set, not solved). Contacts are frictionless: traction is what the speed control
 supplies, applied on a horizontal line at the band's ground side (see TrackedChassis).
 
 Frames and signs: world x forward, z up; hull pitch th nose-up positive; a hull-frame point
@@ -45,7 +45,7 @@ _LOWER_RUN = np.array([7, 5, 4, 3, 2, 1, 0, 6], dtype=np.int64)
 class BandGeometry:
     """Hull-frame circles of the band outline (m); body index per circle (-1 = hull)."""
 
-    __slots__ = ("hx", "hz0", "radius", "body", "lower_run", "ground_lever_z")
+    __slots__ = ("hx", "hz0", "radius", "body", "lower_run", "ground_lever_z", "top_weight")
 
     def __init__(self, params: ChassisParameters) -> None:
         p = params
@@ -58,6 +58,10 @@ class BandGeometry:
         self.lower_run = _LOWER_RUN.copy()
         #: hull-frame z of the band's ground side (where traction acts), m
         self.ground_lever_z = p.wheel_centre_z_m + p.static_compression_m - (p.wheel_radius_m + t)
+        #: weight hung on idler and sprocket besides the hull, N: the top run (idler to
+        #: sprocket, shoe_mass per pitch) and the idler and sprocket themselves, as in the chain
+        self.top_weight = ((p.shoe_mass_kg / p.sprocket_pitch_m * abs(p.idler_x_m - p.sprocket_x_m)
+                            + p.idler_mass_kg + p.sprocket_mass_kg) * p.gravity_m_per_s2)
 
 
 def convex_vertices(px: np.ndarray, pz: np.ndarray) -> np.ndarray:
@@ -74,12 +78,13 @@ def convex_vertices(px: np.ndarray, pz: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, fastmath=False)
-def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lever_z,
+def band_forces(state, f_cyl, tension, top_weight, hx, hz0, rad, body, lower_run, ground_lever_z,
                 px, pz, convex, k_c, c_c, c_span, out_q, out_wheel_force, out_idler):
     """Generalized forces of band contacts, suspension forces and traction lever (in place).
 
     state: X, Z, th, vx, vz, w, q1..q6, qd1..qd6 (m, rad, m/s, rad/s); f_cyl: cylinder forces
-    (N, compression positive); tension: band tension T (N); hx, hz0, rad, body: circles;
+    (N, compression positive); tension: band tension T (N); top_weight: weight of the top
+    run (N), hung half on the idler, half on the sprocket; hx, hz0, rad, body: circles;
     lower_run: circle order rear -> front; ground_lever_z: hull-frame z of traction (m);
     px, pz: road polyline (m); convex: corner flags; k_c (N/m), c_c (N s/m): penalty contact;
     c_span (N s/m): span damping. Writes out_q[9] (x, z, pitch, wheels), out_wheel_force[6]
@@ -145,7 +150,7 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
             f = k_c * pen + c_c * pen_rate
             if f <= 0.0:
                 continue
-            _apply(f * nx, f * nz, cx[j] - r * nx, cz[j] - r * nz, body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
+            _apply(f * nx, f * nz, cx[j] - r * nx, cz[j] - r * nz, body[j], X, Z, ezx, ezz, out_q, out_wheel_force, True)
 
     # convex road corners: against the circles (stiff penalty, a corner never passes a wheel),
     # and against the deepest span (the band string, tension-limited); when a corner pinches
@@ -176,7 +181,7 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
             pen_rate = -(cvx[j] * nx + cvz[j] * nz)
             f = k_c * pen + c_c * pen_rate
             if f > 0.0:
-                _apply(f * nx, f * nz, vxk, vzk, body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
+                _apply(f * nx, f * nz, vxk, vzk, body[j], X, Z, ezx, ezz, out_q, out_wheel_force, True)
         best = 0.0
         kind = -1
         idx = -1
@@ -235,36 +240,47 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
             # the road pushes the band inward (-n); each end takes its share at its tangent point
             if fa > 0.0:
                 _apply(-fa * bnx, -fa * bnz, cx[a] + rad[a] * bnx, cz[a] + rad[a] * bnz, body[a], X, Z,
-                       ezx, ezz, out_q, out_wheel_force)
+                       ezx, ezz, out_q, out_wheel_force, True)
             if fb > 0.0:
                 _apply(-fb * bnx, -fb * bnz, cx[bb] + rad[bb] * bnx, cz[bb] + rad[bb] * bnz, body[bb], X, Z,
-                       ezx, ezz, out_q, out_wheel_force)
+                       ezx, ezz, out_q, out_wheel_force, True)
 
-    # tension: the band wrapped under a wheel pulls it towards both neighbours (up into the
-    # hull at the end wheels); the hull takes the reaction at the idler and the sprocket. A wheel
-    # the band would leave (net pull pointing down) gets nothing.
+    # tension: the band wrapped under a wheel pulls it along both spans leaving it (tangent
+    # directions; up into the hull at the end wheels); the hull takes the reaction where the
+    # front and rear runs leave the idler and the sprocket. A wheel the band would leave (net
+    # pull pointing down) gets nothing.
     if tension > 0.0:
         for m in range(1, nl - 1):
             j = lower_run[m]
             a = lower_run[m - 1]
             bb = lower_run[m + 1]
-            dax = cx[a] - cx[j]
-            daz = cz[a] - cz[j]
-            dbx = cx[bb] - cx[j]
-            dbz = cz[bb] - cz[j]
+            # span a -> j: tangent points on a (p) and on j (q)
+            pax, paz, qax, qaz = _tangent(cx[a], cz[a], rad[a], cx[j], cz[j], rad[j])
+            # span j -> bb
+            qbx, qbz, pbx, pbz = _tangent(cx[j], cz[j], rad[j], cx[bb], cz[bb], rad[bb])
+            dax = pax - qax
+            daz = paz - qaz
+            dbx = pbx - qbx
+            dbz = pbz - qbz
             la = math.sqrt(dax * dax + daz * daz)
             lb = math.sqrt(dbx * dbx + dbz * dbz)
-            fx = tension * (dax / la + dbx / lb)
-            fz = tension * (daz / la + dbz / lb)
-            if fx * ezx + fz * ezz <= 0.0:
+            fax = tension * dax / la
+            faz = tension * daz / la
+            fbx = tension * dbx / lb
+            fbz = tension * dbz / lb
+            if (fax + fbx) * ezx + (faz + fbz) * ezz <= 0.0:
                 continue
-            _apply(fx, fz, cx[j], cz[j], body[j], X, Z, ezx, ezz, out_q, out_wheel_force)
-            # the same band pulls the hull-mounted ends it runs to (idler / sprocket) or, for an
-            # inner wheel, the neighbours' share is already in their own balance
+            _apply(fax, faz, qax, qaz, body[j], X, Z, ezx, ezz, out_q, out_wheel_force, False)
+            _apply(fbx, fbz, qbx, qbz, body[j], X, Z, ezx, ezz, out_q, out_wheel_force, False)
             if body[a] < 0:
-                _apply(-tension * dax / la, -tension * daz / la, cx[a], cz[a], -1, X, Z, ezx, ezz, out_q, out_wheel_force)
+                _apply(-fax, -faz, pax, paz, -1, X, Z, ezx, ezz, out_q, out_wheel_force, False)
             if body[bb] < 0:
-                _apply(-tension * dbx / lb, -tension * dbz / lb, cx[bb], cz[bb], -1, X, Z, ezx, ezz, out_q, out_wheel_force)
+                _apply(-fbx, -fbz, pbx, pbz, -1, X, Z, ezx, ezz, out_q, out_wheel_force, False)
+    # the weight of the top run hangs on idler and sprocket
+    ji = lower_run[nl - 1]
+    js_ = lower_run[0]
+    _apply(0.0, -0.5 * top_weight, cx[ji], cz[ji], -1, X, Z, ezx, ezz, out_q, out_wheel_force, False)
+    _apply(0.0, -0.5 * top_weight, cx[js_], cz[js_], -1, X, Z, ezx, ezz, out_q, out_wheel_force, False)
 
     # traction: the speed control holds x; move its line of action from the centre of mass
     # to the band's ground side (traction = -Q_x, at hull-frame z = ground_lever_z)
@@ -288,10 +304,28 @@ def band_forces(state, f_cyl, tension, hx, hz0, rad, body, lower_run, ground_lev
 
 
 @numba.njit(cache=True)
-def _apply(fx, fz, pxw, pzw, b, X, Z, ezx, ezz, out_q, out_wheel_force):
+def _tangent(ax, az, ra, bx, bz, rb):
+    """Tangent points (on a, on b) of the band running from circle a to circle b, outside on the right."""
+    ux = bx - ax
+    uz = bz - az
+    ln = math.sqrt(ux * ux + uz * uz)
+    ux /= ln
+    uz /= ln
+    sphi = (ra - rb) / ln
+    cphi = math.sqrt(max(0.0, 1.0 - sphi * sphi))
+    nx = sphi * ux + cphi * uz
+    nz = sphi * uz - cphi * ux
+    return ax + ra * nx, az + ra * nz, bx + rb * nx, bz + rb * nz
+
+
+@numba.njit(cache=True)
+def _apply(fx, fz, pxw, pzw, b, X, Z, ezx, ezz, out_q, out_wheel_force, road):
+    """Add force (fx, fz) at world point (pxw, pzw) on body b (-1 hull) to the generalized
+    forces; road=True also counts it in the wheel's road contact force."""
     out_q[0] += fx
     out_q[1] += fz
     out_q[2] += (pxw - X) * fz - (pzw - Z) * fx
     if b >= 0:
         out_q[3 + b] += fx * ezx + fz * ezz
-        out_wheel_force[b] += math.sqrt(fx * fx + fz * fz)
+        if road:
+            out_wheel_force[b] += math.sqrt(fx * fx + fz * fz)

@@ -13,23 +13,38 @@ import pytest
 from chassis_testlib import G, spring_loop
 
 
+def hung_weight(p) -> float:
+    """Weight hung on the hull besides its own (N): top run (idler to sprocket, one shoe per
+    pitch), idler and sprocket."""
+    top_run = p.shoe_mass_kg * abs(p.idler_x_m - p.sprocket_x_m) / p.sprocket_pitch_m
+    return (top_run + p.idler_mass_kg + p.sprocket_mass_kg) * G
+
+
 def test_static_sag_matches_hand_equilibrium(make_chassis):
-    """Linear springs as external forces: each wheel carries M g / 6, so x = x_free + M g / (6 k),
-    the hull drops by x - x_static, each road contact carries M g / 6 + m_w g (hand statics)."""
+    """Linear springs as external forces vs hand statics: the wheels carry the hull weight
+    plus W (top run, idler, sprocket; half of W at the idler, half at the sprocket, which
+    sit 0.02 m off-centre); force and moment balance on the hull give
+    F_i = (M g + W) / 6 + M_W x_i / sum(x^2), M_W = W / 2 (x_idler + x_sprocket),
+    so x_i = x_free + F_i / k; the hull's centre drops by the mean of x_i - x_static and
+    pitches by -sum(dx_i x_i) / sum(x^2); each road contact carries F_i + m_w g."""
     ch = make_chassis()
     p = ch.params
     ch.set_value("tension.force", 0.0)
     k = 150e3
-    share = p.hull_mass_kg * G / 6
-    x_eq_hand = p.static_compression_m + 0.020
-    x_free = x_eq_hand - share / k
+    w = hung_weight(p)
+    share = (p.hull_mass_kg * G + w) / 6
+    xs = np.array(p.wheel_x_m)
+    forces = share + 0.5 * w * (p.idler_x_m + p.sprocket_x_m) * xs / np.sum(xs**2)
+    x_free = p.static_compression_m + 0.020 - share / k
+    x_hand = x_free + forces / k
     c = 2 * 1.0 * math.sqrt(k * p.hull_mass_kg / 6)  # critical for the bounce mode
     spring_loop(ch, k=k, c=c, x_free=x_free, t_end=4.0)
     for i in range(1, 7):
-        assert ch.get_value(f"cylinder[{i}].displacement") == pytest.approx(x_eq_hand, abs=1e-5)
-        assert ch.get_value(f"wheel[{i}].contact_force") == pytest.approx(share + p.wheel_assembly_mass_kg * G, rel=1e-3)
-    assert ch.get_value("hull.z") == pytest.approx(-0.020, abs=1e-5)
-    assert abs(ch.get_value("hull.pitch")) < 1e-5
+        assert ch.get_value(f"cylinder[{i}].displacement") == pytest.approx(x_hand[i - 1], abs=1e-6)
+        assert ch.get_value(f"wheel[{i}].contact_force") == pytest.approx(forces[i - 1] + p.wheel_assembly_mass_kg * G, rel=1e-4)
+    assert ch.get_value("hull.z") == pytest.approx(-0.020, abs=1e-6)
+    pitch_hand = -float(np.sum((x_hand - x_hand.mean()) * xs) / np.sum(xs**2))
+    assert ch.get_value("hull.pitch") == pytest.approx(pitch_hand, abs=2e-6)
 
 
 def _frequency(signal: np.ndarray, h: float) -> float:
@@ -52,7 +67,7 @@ def test_natural_frequencies_match_two_dof_model(make_chassis, mode):
     p = ch.params
     ch.set_value("tension.force", 0.0)
     k = 150e3
-    share = p.hull_mass_kg * G / 6
+    share = (p.hull_mass_kg * G + hung_weight(p)) / 6
     x_free = p.static_compression_m - share / k  # start exactly in equilibrium
     xs = np.array(p.wheel_x_m)
     if mode == "bounce":
@@ -85,7 +100,8 @@ def test_measured_accelerations_follow_newton(make_chassis):
     h = p.physics_step_s
     ch.do_step(0.0, h)
     az0, pa0 = ch.get_value("hull.az"), ch.get_value("hull.pitch_acc")
-    assert abs(az0) < 1e-3 and abs(pa0) < 1e-3  # at rest: (near) static equilibrium
+    # at rest: near static equilibrium (the tension's small pitch moment is not balanced)
+    assert abs(az0) < 1e-3 and abs(pa0) < 0.05
     xs = np.array(p.wheel_x_m)
     df = 1000.0 + 300.0 * xs  # bounce and pitch at once
     for i in range(6):
@@ -106,7 +122,7 @@ def test_starts_at_rest_in_static_equilibrium(make_chassis):
     p = ch.params
     f0 = ch.static_cylinder_forces()
     # the tension pulls the end wheels up: they need more than M g / 6 (hand: T sin(run angle))
-    share = p.hull_mass_kg * G / 6
+    share = (p.hull_mass_kg * G + hung_weight(p)) / 6
     assert f0[0] > share + 0.3 * p.track_pretension_n and f0[5] > share + 0.3 * p.track_pretension_n
     assert f0[2] == pytest.approx(share, rel=1e-9)
     k = 150e3
