@@ -18,6 +18,7 @@ import yaml
 from cosim.errors import ScenarioError
 from cosim.scenario import (
     MODE_VALVES,
+    _Loader,
     Scenario,
     VariableDesc,
     check_scenario,
@@ -94,7 +95,7 @@ def test_shipped_scenarios_validate(name: str) -> None:
     """Each shipped file loads, passes the reference check, and obeys the JSON Schema."""
     sc = load_scenario(SCENARIOS / name)
     check_scenario(sc, fake_variables())
-    data = yaml.load((SCENARIOS / name).read_text(), Loader=__import__("cosim.scenario").scenario._Loader)
+    data = yaml.load((SCENARIOS / name).read_text(), Loader=_Loader)  # the loader the scenario layer uses
     jsonschema.validate(data, scenario_json_schema())
 
 
