@@ -90,7 +90,7 @@ def _to_u(name: str, value: float) -> float:
 
 def _from_u(name: str, u: float) -> float:
     s = FIT_SPECS[name]
-    return 10.0**u if s.kind == "log" else u * s.scale
+    return 10.0 ** min(max(u, -300.0), 300.0) if s.kind == "log" else u * s.scale
 
 
 def _bounds(names):
@@ -210,7 +210,9 @@ def _intervals(problem, res, r, segments, n_total):
     infl = len(r) / max(n_eff, 1.0)
     uu, sv, vt = np.linalg.svd(j, full_matrices=False)
     tol = sv[0] * 1e-10 if sv.size else 0.0
-    inv = np.where(sv > tol, 1.0 / np.maximum(sv, 1e-300) ** 2, 1e30)
+    inv = np.full_like(sv, 1e30)
+    keep = sv > tol
+    inv[keep] = 1.0 / sv[keep] ** 2
     cov = (vt.T * inv) @ vt * s2 * infl
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
     lo, hi = _bounds(problem.names)

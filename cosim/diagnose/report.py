@@ -27,6 +27,10 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
+def _g(x, fmt=".3g"):
+    return "unbounded" if x is None else format(x, fmt)
+
+
 def _channels(ms, noise):
     sig = (noise[0], noise[1], noise[1])
     return {c: {"normalised": _num(math.sqrt(m)), "rms": _num(math.sqrt(m) * s), "unit": _UNITS[c]}
@@ -238,13 +242,13 @@ def write_report(r, folder) -> Path:
               "## Calibrated baseline parameters (95 % intervals, autocorrelation-inflated)", "",
               "| parameter | value | interval | identifiable |", "|---|---|---|---|"]
     for n, p in d["baseline"]["parameters"].items():
-        lines.append(f"| {n} | {p['value']:.4g} | [{p['interval95'][0]:.3g}, {p['interval95'][1]:.3g}] | {'yes' if p['identifiable'] else '**no**'} |")
+        lines.append(f"| {n} | {_g(p['value'], '.4g')} | [{_g(p['interval95'][0])}, {_g(p['interval95'][1])}] | {'yes' if p['identifiable'] else '**no**'} |")
     lines += ["", "## Candidates", "", "| extension | held-out error | gain | criterion (dIC) | held-out z | eligible | own parameter(s) |",
               "|---|---|---|---|---|---|---|"]
     for c in d["candidates"]:
         own = {k: v for k, v in c["parameters"].items() if k not in d["baseline"]["parameters"]}
-        owns = ", ".join(f"{k} = {v['value']:.3g} [{v['interval95'][0]:.3g}, {v['interval95'][1]:.3g}]" for k, v in own.items())
-        lines.append(f"| {c['name']} | {c['heldout_error']:.4g} | {c['gain']:.2%} | {c['criterion']:.4g} | {c['heldout_z']:.3g} | "
+        owns = ", ".join(f"{k} = {_g(v['value'])} [{_g(v['interval95'][0])}, {_g(v['interval95'][1])}]" for k, v in own.items())
+        lines.append(f"| {c['name']} | {_g(c['heldout_error'], '.4g')} | {_g(c['gain'], '.2%')} | {_g(c['criterion'], '.4g')} | {_g(c['heldout_z'])} | "
                      f"{'yes' if c['eligible'] else 'no'} | {owns} |")
     lines += ["", f"Rule: {d['decision_rule']}.", "",
               "Per-channel held-out gain of the chosen model: " + ", ".join(f"{k} {v:.1%}" for k, v in d["gain_channels"].items()), "",
