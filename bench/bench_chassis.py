@@ -70,6 +70,7 @@ def traverse(track: str, *, t_end: float = T_END_S, record: bool = True) -> dict
     fs = [f"cylinder[{i}].force" for i in range(1, 7)]
     get, put, step = ch.get_value, ch.set_value, ch.do_step
     sig = np.zeros((n, 4)) if record else None
+    rear = []  # contact force of wheels 5, 6 every 10 steps: slack track shows as zero
     t0 = time.perf_counter()
     c0 = time.process_time()
     for s in range(n):
@@ -81,10 +82,12 @@ def traverse(track: str, *, t_end: float = T_END_S, record: bool = True) -> dict
             sig[s, 1] = get("hull.z")
             sig[s, 2] = get("hull.pitch_acc")
             sig[s, 3] = get("hull.pitch")
+            if s % 10 == 0:
+                rear.append((get("wheel[5].contact_force"), get("wheel[6].contact_force")))
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
     ch.close()
-    return {"wall_s": wall, "cpu_s": cpu, "sim_s": n * h, "signals": sig, "h": h}
+    return {"wall_s": wall, "cpu_s": cpu, "sim_s": n * h, "signals": sig, "h": h, "rear": np.array(rear)}
 
 
 def ef_of(signals: np.ndarray, h: float, mean_over: int) -> dict[str, float]:
@@ -158,6 +161,14 @@ def main(argv: list[str] | None = None) -> int:
             ec = ef_of(chain[0]["signals"], chain[0]["h"], mean_over)
             out[label] = {"band": eb, "chain": ec, "EF_chain_minus_band": ec["EF"] - eb["EF"],
                           "EF_ratio_chain_over_band": ec["EF"] / eb["EF"]}
+    if not args.quick:
+        for name, runs in (("band", band), ("chain", chain)):
+            r = runs[0]["rear"]
+            t = np.arange(len(r)) * 10 * runs[0]["h"]
+            win = t > WINDOW_S[0]
+            out[name]["rear_wheels_unloaded_fraction"] = {
+                "wheel5": float(np.mean(r[win, 0] < 1.0)), "wheel6": float(np.mean(r[win, 1] < 1.0)),
+                "note": "share of 10 ms samples (t > 2 s) with < 1 N on the wheel (slack track / lifted)"}
     out["loadavg_1min_start_end"] = [load0, os.getloadavg()[0]]
     print(json.dumps(out, indent=2))
     return 0

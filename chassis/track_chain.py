@@ -6,10 +6,15 @@ Layout: the hinge line runs around the circles sprocket -> wheel 6 .. wheel 1 ->
 a chord whose middle rests on it) and on the pitch circle around the sprocket. Hinges are placed with
 exact chords of `sprocket_pitch_m` and the idler is moved along its cylinder until the
 chain closes; that idler position is tension.displacement = 0.
-Shoes: boxes (pitch - 30 mm long, track width, shoe thickness), cut into
-`chain_segments` multibodies with revolute joints (axis -y: positive bends
-counter-clockwise), the segments joined by two point-to-point constraints (a hinge) with
-`chain_link_max_force_n`. Everything that turns with the track is spheres (notes: implicit
+Shoes (default): one rigid body each (maximal coordinates), a capsule across the track
+(radius t/2, the track width long: 2 road contact points, not a box's 4), consecutive shoes
+joined by two point-to-point constraints at y = +-0.1 m (a hinge about y) with
+`chain_link_max_force_n`; joint error reduction `constraint_erp`. Options: box plates
+(`chain_shoe_shape`), multibody segments of `chain_segments` (`chain_maximal_coordinates`
+False; revolute joints, axis -y: positive bends counter-clockwise). Measured on this
+machine (CPU time per 1 ms step, flat, 90 shoes): capsule + rigid bodies ~0.5 ms, box +
+rigid bodies ~0.65 ms, capsule + 12 multibody segments ~0.9 ms, box + segments ~1.3 ms.
+Everything that turns with the track is spheres (notes: implicit
 cylinders and mesh teeth let contact normals run away): load wheels and idler as twin
 spheres at +-0.14 m across the track, sprocket core twin spheres under the shoes, each
 tooth a twin sphere of radius 11 mm that sits in the 30 mm gap between shoes at a hinge.
@@ -20,12 +25,17 @@ force of the previous step x the lever); the sprocket turns freely with the chai
 sprocket speed motor as well would over-constrain the drive: when the chain stretches the
 two fight and teeth skip).
 Contact groups: the road touches shoes only, shoes touch road and wheels, never each other.
+Save/restore: restoreState keeps no contact caches, so before each save and after each
+restore every collider is re-registered (caches dropped on both branches); the replay
+then differs by ~1e-8 m after a step instead of ~1e-7 (see tests/chassis/test_replay.py).
 Road: a plane at z = 0 plus convex prisms for the profile parts above it.
 Units SI; frames as in chassis.model.
 """
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 
 import numpy as np
 import pybullet as pb
@@ -209,10 +219,11 @@ def _segment_urdf(p: ChassisParameters, m: int) -> str:
 class ChainImpl:
     """Per-step work of the chain track: shoes, road, constraints; suspension and tension forces."""
 
-    def __init__(self, ch) -> None:  # ch: chassis.model.TrackedChassis
-        import os
-        import tempfile
+    def __init__(self, ch) -> None:
+        """Build shoes, road and constraints into the chassis' PyBullet world.
 
+        ch: the chassis.model.TrackedChassis being built (its hull is already loaded).
+        """
         p = ch.params
         self.ch = ch
         cid = ch._cid
@@ -294,7 +305,6 @@ class ChainImpl:
                                         [-half, y, 0.0], physicsClientId=cid)
                 pb.changeConstraint(c, maxForce=p.chain_link_max_force_n, physicsClientId=cid)
                 self.links.append(c)
-        self.hinge_gap_max = 0.0
         ch._read_joints = list(range(JOINT_SPROCKET + 1))
         self._ctrl = [JOINT_PITCH] + list(range(JOINT_WHEEL0, JOINT_IDLER + 1))
         self._torque = pb.TORQUE_CONTROL
