@@ -14,7 +14,7 @@ from pathlib import Path
 
 from cosim.errors import RunFailed
 
-__all__ = ["register"]
+__all__ = ["register", "apply_sets"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -22,6 +22,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("run", help="run one scenario (YAML)", description=__doc__.splitlines()[0])
     p.add_argument("scenario", type=Path, help="scenario YAML file, e.g. scenarios/trapezoid.yaml")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: runs/<scenario name>)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value by dotted path (VALUE is YAML), e.g. master.end_time_s=5; repeatable")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
@@ -31,7 +33,7 @@ def _run(args: argparse.Namespace) -> int:
     from cosim.run import choose_out_dir, run_scenario
     from cosim.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario)
+    scenario = apply_sets(load_scenario(args.scenario), args.set)
     out, note = choose_out_dir(args.out, default=Path("runs") / scenario.display_name)
     if note:
         print(f"cosim run: {note}", file=sys.stderr)
@@ -44,6 +46,25 @@ def _run(args: argparse.Namespace) -> int:
         raise RunFailed(f"{summary.status} at t = {summary.simulated_time_s:.6g} s after {summary.steps} steps: "
                         f"{summary.message}\n  partial results kept in {out}")
     return 0
+
+
+def apply_sets(scenario, sets: list[str]):
+    """The scenario with each 'dotted.key=YAML value' of --set applied (revalidated)."""
+    import yaml
+
+    from cosim.errors import BadInput
+    from cosim.scenario import _Loader
+
+    over = {}
+    for item in sets:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
+            raise BadInput(f"--set {item!r}: write KEY=VALUE, e.g. master.end_time_s=5")
+        try:
+            over[key.strip()] = yaml.load(text, Loader=_Loader)
+        except yaml.YAMLError as exc:
+            raise BadInput(f"--set {item!r}: the value is not valid YAML ({exc})") from None
+    return scenario.with_overrides(over) if over else scenario
 
 
 def _report(s, out: Path) -> str:

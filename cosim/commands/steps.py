@@ -58,6 +58,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--reference", default=None,
                    help="ALGORITHM[/EXTRAPOLATION][@STEP] (default: iterative, first extrapolation, smallest step)")
     p.add_argument("--end-time", type=float, default=None, help="override the scenario's end_time_s (s)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value by dotted path (VALUE is YAML); repeatable")
     p.add_argument("--target-error", type=float, default=0.1,
                    help="error level for the 'largest step within' table (default 0.1)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: runs/<scenario>-steps)")
@@ -75,7 +77,9 @@ def _run(args: argparse.Namespace) -> int:
     exts = [e.strip() for e in args.extrapolations.split(",") if e.strip()]
     if not algs or not exts:
         raise BadInput("--algorithms and --extrapolations need at least one name each")
-    scenario = load_scenario(args.scenario)
+    from cosim.commands.run import apply_sets
+
+    scenario = apply_sets(load_scenario(args.scenario), args.set)
     if args.end_time is not None:
         scenario = scenario.with_overrides({"master.end_time_s": args.end_time})
     ref = parse_reference(args.reference, exts[0])
