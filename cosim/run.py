@@ -194,10 +194,11 @@ def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
     Parameters are applied as start values; the chassis gets the scenario's road, track
     and speed (km/h -> m/s).
     """
-    from cosim.units.fmu import FMUUnit, read_fmu_variables
+    from cosim.units.fmu import FMUUnit
+    from cosim.vendor_fmu import hydraulics_variables
 
-    # the FMU's references are checked (with YAML lines) before the FMU is loaded
-    check_scenario(scenario, {"hydraulics": read_fmu_variables(fmu_path)})
+    # the FMU's references (through its mapping, if any) are checked with YAML lines before it is loaded
+    check_scenario(scenario, {"hydraulics": hydraulics_variables(scenario, fmu_path)})
     try:
         from cosim.units.chassis import ChassisUnit
     except ImportError as exc:
@@ -217,7 +218,12 @@ def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
                 and var.startswith("cylinder[") and var not in start:
             start[var] = g * params.static_compression_m + o
     try:
-        units["hydraulics"] = FMUUnit(fmu_path, name="hydraulics", parameters=start)
+        if hyd_spec.mapping:
+            from cosim.units.mapped import MappedFMUUnit
+
+            units["hydraulics"] = MappedFMUUnit(fmu_path, mapping=hyd_spec.mapping, name="hydraulics", parameters=start)
+        else:
+            units["hydraulics"] = FMUUnit(fmu_path, name="hydraulics", parameters=start)
         units["chassis"] = ChassisUnit(name="chassis", params=params, road=scenario.road.to_chassis_road(),
                                        track=ch_spec.track)
     except BaseException:
@@ -400,6 +406,9 @@ def run_scenario(
     built = units is None
     if built:
         fmu_path = _fmu_path(scenario)
+        from cosim.vendor_fmu import apply_capabilities
+
+        scenario = apply_capabilities(scenario, fmu_path)  # rollback for iterative; a fixed-step FMU's step
         units = build_units(scenario, fmu_path)
     try:
         _references(scenario, units)

@@ -56,6 +56,7 @@ from pydantic import (
 from chassis.params import ChassisParameters
 from chassis.road import Road as _Road
 from cosim.errors import Problem, ScenarioError
+from cosim.mapping import PortMapSpec
 
 __all__ = [
     "Scenario",
@@ -167,8 +168,20 @@ class FmuUnitSpec(_Model):
     step_s: float | None = Field(
         None, gt=0, description="Internal step the unit takes inside each macro step (s); default: the macro step."
     )
+    mapping: dict[str, PortMapSpec] = Field(
+        default_factory=dict,
+        description="Another vendor's FMU in place of ours: our port name (index patterns allowed) -> "
+        "{variable, sign, unit | gain, offset}; see cosim.mapping and `cosim fmu inspect`.",
+    )
 
     _abs_path = field_validator("path", mode="before")(_resolve_path)
+
+    @field_validator("mapping")
+    @classmethod
+    def _mapping_keys(cls, v: dict[str, PortMapSpec]) -> dict[str, PortMapSpec]:
+        for key in v:
+            expand_pattern(key)
+        return v
 
 
 class PybulletChassisSpec(_Model):

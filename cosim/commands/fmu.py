@@ -1,4 +1,5 @@
-"""`cosim fmu build [--out DIR]`: build the hydropneumatic FMU (FMI 2.0 co-simulation)."""
+"""`cosim fmu build [--out DIR]`: build the hydropneumatic FMU (FMI 2.0 co-simulation);
+`cosim fmu inspect FILE.fmu`: capabilities, variables, suggested mapping (cosim.inspect)."""
 from __future__ import annotations
 
 import argparse
@@ -15,6 +16,10 @@ def register(subparsers) -> None:
     build.add_argument("--out", type=Path, default=Path("build"),
                        help="output folder (default: ./build); writes DIR/hydropneumatic.fmu")
     build.set_defaults(func=_build)
+    inspect = sub.add_parser("inspect", help="FMI version, capabilities, variables and a suggested mapping "
+                             "onto the chassis ports (YAML for a scenario)")
+    inspect.add_argument("fmu", type=Path, help="the .fmu file")
+    inspect.set_defaults(func=_inspect)
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -22,4 +27,11 @@ def _build(args: argparse.Namespace) -> int:
 
     path = build_fmu(args.out)
     print(path)
+    return 0
+
+
+def _inspect(args: argparse.Namespace) -> int:
+    from cosim.inspect import inspect_fmu, render_report
+
+    print(render_report(inspect_fmu(args.fmu)), end="")
     return 0
