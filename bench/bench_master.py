@@ -129,13 +129,23 @@ def _fmu_system(paths, connections, parameters):
 
 
 def bench_fmu(paths, connections, parameters, steps: int, h: float) -> dict:
-    def master_run(extrapolation="constant"):
+    def master_run(extrapolation="constant", record=False):
         feed = ["b"] if extrapolation != "constant" else []
-        return _marginal(
-            lambda: Master(_fmu_system(paths, connections, parameters)[0], macro_step=h, extrapolation=extrapolation, feedthrough=feed),
-            steps,
-            h,
-        )
+        tmpdir = tempfile.TemporaryDirectory(prefix="bench_rec_") if record else None
+
+        def make():
+            obs = []
+            if record:
+                from cosim.observers import Recorder
+
+                obs = [Recorder(Path(tmpdir.name) / "ts.parquet", flush_every=1000)]
+            return Master(_fmu_system(paths, connections, parameters)[0], macro_step=h, extrapolation=extrapolation,
+                          feedthrough=feed, observers=obs)
+
+        dt = _marginal(make, steps, h)
+        if tmpdir is not None:
+            tmpdir.cleanup()
+        return dt
 
     def prepared():
         s, a, b = _fmu_system(paths, connections, parameters)
@@ -188,6 +198,7 @@ def bench_fmu(paths, connections, parameters, steps: int, h: float) -> dict:
     return {
         "master": master_run,
         "master_linear_feedthrough": lambda: master_run("linear"),
+        "master_recorder": lambda: master_run(record=True),
         "do_step": do_step_only,
         "exchange": exchange_only,
     }
@@ -285,7 +296,11 @@ def _medians(tasks: dict, rounds: int, steps: int) -> dict:
     for _ in range(rounds):
         for k, fn in tasks.items():
             samples[k].append(fn() / steps * 1e6)
-    return {k: statistics.median(v) for k, v in samples.items()}, {k: [round(x, 3) for x in v] for k, v in samples.items()}
+    return (
+        {k: statistics.median(v) for k, v in samples.items()},
+        {k: min(v) for k, v in samples.items()},
+        {k: [round(x, 3) for x in v] for k, v in samples.items()},
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -324,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
     eco_ok, eco_why = ecospy_available()
     if eco_ok:
         tasks.update(bench_ecospy(paths, connections, parameters, steps, h))
-    med, raw = _medians(tasks, rounds, steps)
+    med, best, raw = _medians(tasks, rounds, steps)
 
     sc_over = med["scripted.master"] - med["scripted.units_step"]
     sc_book = sc_over - med["scripted.exchange"]
@@ -348,6 +363,7 @@ def main(argv: list[str] | None = None) -> int:
         "fmu": {
             "master_us": med["fmu.master"],
             "master_linear_extrapolation_feedthrough_us": med["fmu.master_linear_feedthrough"],
+            "master_with_parquet_recorder_us": med["fmu.master_recorder"],
             "do_step_us_both": med["fmu.do_step"],
             "do_step_us_per_fmu": per_fmu_step,
             "exchange_us": med["fmu.exchange"],
@@ -357,12 +373,15 @@ def main(argv: list[str] | None = None) -> int:
             "bookkeeping_over_do_step_both": book / med["fmu.do_step"],
             "bookkeeping_over_reference_fmu_step_17us": book / 17.0,
         },
+        "min_us": best,
         "raw_us": raw,
     }
     if eco_ok:
         out["ecospy"] = {
             "us_per_step": med["ecospy"],
             "ours_over_ecospy": med["fmu.master"] / med["ecospy"],
+            "min_us_per_step": best["ecospy"],
+            "ours_over_ecospy_min": best["fmu.master"] / best["ecospy"],
             "results": compare_results(paths, connections, parameters, min(steps, 5000), h, compare=compare),
         }
     else:

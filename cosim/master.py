@@ -277,7 +277,7 @@ class Core:
         self.getters = [_getter(u, names) for u, names in zip(self.units, self.out_names)]
         self.setters = [_setter(u, names) if names else None for u, names in zip(self.units, self.in_names)]
 
-        self.fast_ok = all(m == 1 for m in self.sub) and not self.ports
+        self.fast_ok = all(m == 1 for m in self.sub)
         self.steppers = [_stepper(u) for u in self.units]
 
     def compile_fast(self, seq: Sequence[int], sequential: bool):
@@ -288,9 +288,16 @@ class Core:
         published earlier in seq is a fresh sample at t_n+1 for the later ones). Same
         arithmetic as the general path (weights from ``mean_weights`` over the whole
         step, feedthrough refresh at the end); only for a full history (n >= order),
-        one sub-step per unit and no power ports (``fast_ok``). Binds the history lists.
+        one sub-step per unit (``fast_ok``); power ports are updated as in end_macro_step.
+        Binds the history lists.
         """
-        ns: dict[str, Any] = {"_refresh": self.refresh_outputs}
+        ns: dict[str, Any] = {"_refresh": self.refresh_outputs, "_ports": self._update_ports,
+                              "_D": self.port_delta, "_DB": self.port_delta_b}
+        corr = {}  # (unit, slot) -> correction term, as compute_inputs adds it
+        if self.apply_correction:
+            for u in range(self.n_units):
+                for j, k, which in self.unit_ports[u]:
+                    corr[(u, j)] = f"_DB[{k}]" if which else f"_D[{k}]"
         lines = ["def fast(t, h):"]
         done: set[int] = set()
         order = self.order
@@ -313,7 +320,10 @@ class Core:
                 else:
                     w = mean_weights(order + 1, fresh)
                     x = " + ".join(f"{wq!r} * H{src}[{q}][{i}]" for q, wq in enumerate(w))
-                lines.append(f"    V{u}[{j}] = {x if ident else f'{g!r} * ({x}) + {o!r}'}")
+                val = x if ident else f"{g!r} * ({x}) + {o!r}"
+                if (u, j) in corr:
+                    val = f"({val}) + {corr[(u, j)]}"
+                lines.append(f"    V{u}[{j}] = {val}")
             if self.routes[u]:
                 lines.append(f"    S{u}(V{u})")
             lines.append(f"    T{u}(t, h)")
@@ -328,6 +338,8 @@ class Core:
             for u in self.refresh:
                 lines.append(f"    H{u}[0] = _R[{u}]")
             ns["_R"] = self._refreshed
+        if self.ports:
+            lines.append("    _ports()")
         exec(compile("\n".join(lines), "<cosim.master fast step>", "exec"), ns)  # noqa: S102 - generated from our own tables
         return ns["fast"]
 

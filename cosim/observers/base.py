@@ -2,7 +2,8 @@
 
 ``start(info)`` receives :class:`cosim.master.RunInfo` (the row's columns, the time grid);
 ``observe(n, t, row)`` is called at t0 (n = 0) and after every macro step with the row
-at t_n (s); ``row`` is shared and must not be changed or kept (copy what you need);
+at t_n (s); ``row`` is a new list per call, shared by all observers: read it, keep it if you
+like, never change it;
 ``needs(available)`` (optional) names the columns it reads so the master can skip
 the rest; ``finish(result)`` is called once, also after a failure or Ctrl-C, with the RunResult.
 """

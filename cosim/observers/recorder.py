@@ -51,7 +51,7 @@ class MemoryRecorder(Observer):
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
         if self._idx is None:
-            self.rows.append(list(row))
+            self.rows.append(row)
         else:
             self.rows.append([row[i] for i in self._idx])
 
@@ -133,7 +133,7 @@ class Recorder(Observer):
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
         idx = self._idx
-        self._buf.append(list(row) if idx is None else [row[i] for i in idx])
+        self._buf.append(row if idx is None else [row[i] for i in idx])
         if len(self._buf) >= self.flush_every:
             self.flush()
 

@@ -156,7 +156,8 @@ def test_keyboard_interrupt_keeps_rows(tmp_path):
 
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 @pytest.mark.parametrize("extrapolation", ["constant", "linear", "quadratic"])
-def test_generated_fast_step_equals_general_path(algorithm, extrapolation):
+@pytest.mark.parametrize("correction", [None, "power", "signal"])
+def test_generated_fast_step_equals_general_path(algorithm, extrapolation, correction):
     """The generated straight-line step must do the general path's arithmetic exactly:
     the same run with code generation disabled gives bit-identical rows."""
     from cosim.algorithms import GaussSeidel, Jacobi
@@ -168,10 +169,17 @@ def test_generated_fast_step_equals_general_path(algorithm, extrapolation):
     cls = Jacobi if algorithm == "jacobi" else GaussSeidel
     slow_cls = type("Slow" + cls.__name__, (NoCompile, cls), {})
 
+    from cosim.algorithms import EnergyCorrection
+
     def rows(alg):
-        system, _, _ = build_system(coupling="force-displacement")
+        if correction is None:
+            system, _, _ = build_system(coupling="force-displacement")
+            kw = {"feedthrough": ["mass2"]}
+        else:
+            system, _, _ = build_system()
+            kw = {"correction": EnergyCorrection(mode=correction)}
         rec = MemoryRecorder()
-        r = Master(system, algorithm=alg, macro_step=2e-3, extrapolation=extrapolation, feedthrough=["mass2"], observers=[rec]).run(0.5)
+        r = Master(system, algorithm=alg, macro_step=2e-3, extrapolation=extrapolation, observers=[rec], **kw).run(0.5)
         assert r.ok
         return rec.rows
 
