@@ -120,3 +120,41 @@ def test_substeps_keep_constant_result_and_linear_order():
     assert (f0["mass1.position"] - f1["mass1.position"]).abs().max() < 1e-12
     errs = [rms_error(run_two_mass(h=hh, extrapolation="linear", substeps=sub)[0]) for hh in H]
     assert 1.8 <= order(*errs) <= 2.2
+
+
+def test_energy_correction_with_opposing_force_convention():
+    """The suspension's convention: the force input resists the velocity-side unit's
+    motion (power in = -F v, port sign -1). Same physics as the two-mass system with the
+    force negated on both sides; the correction with sign -1 must cut the drift, and the
+    port finder pairs the ports from the units' N and m/s."""
+    from cosim.algorithms import EnergyCorrection, find_power_ports
+    from cosim.connections import connect
+    from cosim.master import Master, System
+    from cosim.observers import MemoryRecorder
+    from cosim.units.scripted import LinearUnit, two_mass_split
+    from cosim_analytic import PARAMS, energy_drift
+
+    p = PARAMS
+
+    def system():
+        _, b = two_mass_split(p)
+        m1, k1 = p.mass1_kg, p.wall_stiffness1_n_per_m
+        a = LinearUnit(
+            name="mass1", a=[[0, 1], [-k1 / m1, 0]], b=[[0], [-1 / m1]], c=[[1, 0], [0, 1]], d=[[0], [0]],
+            x0=[p.x1_start_m, p.v1_start_m_per_s], inputs=[("force", "N")],
+            outputs=[("position", "m"), ("velocity", "m/s")],
+        )
+        conns = connect("mass2.force", "mass1.force", gain=-1.0) + connect("mass1.velocity", "mass2.port_velocity")
+        return System(units=[a, b], connections=conns)
+
+    def drift(correction):
+        rec = MemoryRecorder()
+        r = Master(system(), macro_step=5e-3, correction=correction, observers=[rec]).run(5.0)
+        assert r.ok
+        return energy_drift(rec.frame())
+
+    s = system()
+    ports = find_power_ports(s.connections, s.variables, sign=-1.0)
+    assert [(q.force, q.velocity, q.sign) for q in ports] == [("mass1.force", "mass1.velocity", -1.0)]
+    d0, d1 = drift(None), drift(EnergyCorrection(sign=-1.0))
+    assert d1 < d0 / 2, (d0, d1)
