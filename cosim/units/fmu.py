@@ -14,8 +14,8 @@ a segfault in a later garbage collection).
 Speed: the hot path (set inputs, doStep, get outputs) calls fmpy's raw ctypes
 functions with value-reference and value arrays allocated once per getter/setter.
 
-Libraries: each FMU file is extracted once per process (into a temporary folder removed
-at exit) and its shared library is never unloaded, because unloading and reloading
+Libraries: each FMU file is extracted once per process (into a temporary folder
+``cosim-fmu-<pid>-*`` removed at exit, or by a later process once <pid> is gone) and its shared library is never unloaded, because unloading and reloading
 pythonfmu libraries in one process segfaults intermittently in dlclose (see
 docs of the FMI probe); a second unit of the same FMU shares the loaded library.
 ``terminate`` frees the instance only.
@@ -66,16 +66,38 @@ def _cleanup() -> None:
 atexit.register(_cleanup)
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _remove_stale_extractions() -> None:
+    """Remove extraction folders of processes that are gone (a worker killed or ended
+    with os._exit never runs its atexit cleanup); folders are named cosim-fmu-<pid>-*."""
+    root = Path(tempfile.gettempdir())
+    for d in root.glob("cosim-fmu-*-*"):
+        parts = d.name.split("-")
+        if len(parts) >= 4 and parts[2].isdigit() and int(parts[2]) != os.getpid() and not _pid_alive(int(parts[2])):
+            shutil.rmtree(d, ignore_errors=True)
+
+
 def _extract(path: Path) -> str:
     from fmpy import extract
 
+    if not _EXTRACTED:
+        _remove_stale_extractions()
     key = os.path.realpath(path)
     mtime = os.path.getmtime(key)
     got = _EXTRACTED.get(key)
     if got is not None and got[0] == mtime:
         return got[1]
     # a rebuilt FMU gets a new folder; the old library stays loaded (never unloaded)
-    d = tempfile.mkdtemp(prefix="cosim-fmu-")
+    d = tempfile.mkdtemp(prefix=f"cosim-fmu-{os.getpid()}-")
     _TEMP_DIRS.append(d)
     try:
         extract(key, unzipdir=d)

@@ -165,3 +165,27 @@ def test_bad_fmu_inputs(sample_fmus, tmp_path):
         )
     with pytest.raises(FMUError, match="not a co-simulation FMU"):
         FMUUnit(me)
+
+
+def test_stale_extraction_folders_of_dead_processes_are_removed():
+    """A process that died without its atexit cleanup leaves cosim-fmu-<pid>-*; the next
+    process's first extraction removes it (and leaves live processes' folders alone)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from cosim.units.fmu import _remove_stale_extractions
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    pid = int(dead.stdout)
+    stale = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{pid}-"))
+    (stale / "x").write_text("left behind")
+    live = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{os.getppid()}-"))
+    try:
+        _remove_stale_extractions()
+        assert not stale.exists()
+        assert live.exists()
+    finally:
+        live.rmdir()
