@@ -11,6 +11,10 @@ units:
   chassis:
     type: pybullet
     track: band
+    parameters:
+      # the FMU's static stroke under this chassis at rest (measured 19.0-21.4 mm per
+      # cylinder with these hydraulic parameters): starts the hull quietly
+      static_compression_m: 0.0195
 master:
   algorithm: gauss-seidel
   macro_step_s: 1.0e-3

@@ -15,6 +15,10 @@ units:
   chassis:
     type: pybullet
     track: band
+    parameters:
+      # the FMU's static stroke under this chassis at rest (measured 19.0-21.4 mm per
+      # cylinder with these hydraulic parameters): starts the hull quietly
+      static_compression_m: 0.0195
 connections:
   - default                  # displacement/velocity -> FMU, forces -> chassis
 master:
