@@ -195,6 +195,23 @@ class FMUUnit(UnitBase):
     def variables(self) -> dict[str, VariableInfo]:
         return dict(self._vars)
 
+    @property
+    def direct_feedthrough(self) -> bool | None:
+        """Whether an output depends directly on an input, from ModelStructure: True if
+        some output lists an input among its dependencies or lists none at all (FMI: a
+        missing dependencies attribute means "may depend on every input", as pythonfmu
+        writes it), False if every output declares its dependencies and none is an
+        input. Units with True belong in ``Master(feedthrough=[...])``."""
+        outs = getattr(self.md, "outputs", None) or []
+        if not outs:
+            return None
+        for o in outs:
+            if o.dependencies is None:
+                return True
+            if any(d.causality == "input" for d in o.dependencies):
+                return True
+        return False
+
     def _ref(self, name: str, writable: bool = False) -> tuple[str, int]:
         try:
             ref = self._refs[name]

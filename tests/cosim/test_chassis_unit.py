@@ -93,3 +93,41 @@ def test_chassis_unit_rollback_and_errors():
         unit.step(0.01, -1.0)
     with pytest.raises(UnitError, match="set failed"):
         unit.set({"hull.z": 1.0})
+
+
+def test_adapter_on_the_real_chassis_contract():
+    """The adapter on the real chassis.TrackedChassis: every output documented in
+    docs/architecture.md is there and readable, inputs left alone keep the chassis's
+    static forces (the hull stays at its static position: |hull.z| < 0.1 mm over 0.2 s),
+    and a rollback replays bit-identically."""
+    pytest.importorskip("pybullet")
+    unit = ChassisUnit(name="chassis")
+    names = set(unit.variables())
+    documented = {f"cylinder[{i}].{q}" for i in range(1, 7) for q in ("displacement", "velocity", "force")} | {
+        "tension.displacement", "tension.velocity", "tension.force", "hull.x", "hull.vx", "hull.z", "hull.vz",
+        "hull.az", "hull.pitch", "hull.pitch_rate", "hull.pitch_acc", "track.tension",
+    } | {f"wheel[{i}].contact_force" for i in range(1, 7)}
+    assert documented <= names
+    rec = MemoryRecorder(columns=["time", "chassis.hull.z"])
+    r = Master(System(units=[unit]), macro_step=1e-3, observers=[rec]).run(0.2)
+    assert r.ok, r.message
+    assert max(abs(z) for _, z in rec.rows) < 1e-4
+
+    again = ChassisUnit(name="chassis")
+    again.setup(0.0)
+    get = again.make_getter(["hull.z", "hull.pitch", "cylinder[3].displacement"])
+    again.step(0.0, 1e-3)
+    token = again.save_state()
+    first = []
+    for k in range(5):
+        again.set({"cylinder[3].force": 3000.0 + 100 * k})
+        again.step((k + 1) * 1e-3, 1e-3)
+        first.append(get())
+    again.restore_state(token)
+    replay = []
+    for k in range(5):
+        again.set({"cylinder[3].force": 3000.0 + 100 * k})
+        again.step((k + 1) * 1e-3, 1e-3)
+        replay.append(get())
+    again.terminate()
+    assert first == replay

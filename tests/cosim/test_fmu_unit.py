@@ -189,3 +189,22 @@ def test_stale_extraction_folders_of_dead_processes_are_removed():
         assert live.exists()
     finally:
         live.rmdir()
+
+
+def test_direct_feedthrough_from_model_structure(sample_fmus, tmp_path):
+    """pythonfmu writes outputs without a dependencies list (FMI: may depend on all
+    inputs) -> True; an FMU declaring only state dependencies -> False."""
+    assert FMUUnit(sample_fmus["spring"]).direct_feedthrough is True
+    fmu = tmp_path / "declared.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr(
+            "modelDescription.xml",
+            '<?xml version="1.0"?><fmiModelDescription fmiVersion="2.0" modelName="d" guid="{d}">'
+            '<CoSimulation modelIdentifier="d"/><ModelVariables>'
+            '<ScalarVariable name="u" valueReference="0" causality="input"><Real start="0"/></ScalarVariable>'
+            '<ScalarVariable name="x" valueReference="1" causality="local" variability="continuous" initial="exact"><Real start="0"/></ScalarVariable>'
+            '<ScalarVariable name="y" valueReference="2" causality="output"><Real/></ScalarVariable>'
+            '</ModelVariables><ModelStructure><Outputs><Unknown index="3" dependencies="2"/></Outputs>'
+            '</ModelStructure></fmiModelDescription>',
+        )
+    assert FMUUnit(fmu).direct_feedthrough is False

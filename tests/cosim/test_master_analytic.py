@@ -158,3 +158,12 @@ def test_energy_correction_with_opposing_force_convention():
     assert [(q.force, q.velocity, q.sign) for q in ports] == [("mass1.force", "mass1.velocity", -1.0)]
     d0, d1 = drift(None), drift(EnergyCorrection(sign=-1.0))
     assert d1 < d0 / 2, (d0, d1)
+
+
+def test_best_algorithm_at_ten_times_the_step_beats_jacobi_constant():
+    """The issue's accuracy target on the analytic system: gauss-seidel with quadratic
+    extrapolation at h = 10 ms has a smaller error (vs the exact solution) than jacobi with
+    constant extrapolation at h = 1 ms."""
+    e_ref = rms_error(run_two_mass(h=1e-3)[0])
+    e_best = rms_error(run_two_mass(algorithm="gauss-seidel", extrapolation="quadratic", h=1e-2)[0])
+    assert e_best < e_ref / 5, (e_best, e_ref)
