@@ -59,8 +59,17 @@ def run(args: argparse.Namespace) -> int:
         if not eq or not title.strip() or not folder.strip():
             raise BadInput(f"--check {item!r}: write TITLE=DIR")
         checks[title.strip()] = Path(folder.strip())
+    from cosim.sweep.results import git_provenance
+
+    code = git_provenance()
+    sources = {"document": f"generated at {code}"} if code else {}
+    for key, folder in dirs.items():
+        prov = Path(folder) / "provenance.txt"
+        if prov.exists():
+            sources[f"{key} code"] = prov.read_text().strip()
+    sources = sources or None
     path, verdicts = generate(dirs, out_md=args.out, fig_dir=args.figures, notes=notes, preamble=preamble,
-                              checks=checks)
+                              checks=checks, sources=sources)
     with_data = [v for v in verdicts if v.agrees is not None]
     print(f"cosim compare: {sum(v.agrees is True for v in with_data)} of {len(with_data)} statements with data "
           f"agree; wrote {path}", file=sys.stderr)

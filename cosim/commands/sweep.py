@@ -101,6 +101,11 @@ def run(args: argparse.Namespace) -> int:
     if args.resume or not (Path(out) / "sweep.csv").exists():
         Path(out).mkdir(parents=True, exist_ok=True)
         (Path(out) / "sweep.yaml").write_text(args.sweep.read_text())  # what produced these results
+        from cosim.sweep.results import git_provenance
+
+        prov = git_provenance(Path(__file__).resolve().parent)
+        if prov:
+            (Path(out) / "provenance.txt").write_text(prov + "\n")
     outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
                         workers=args.workers, resume=args.resume, progress=not args.no_progress)
     plot_sweep(out, spec.swept_paths())

@@ -27,7 +27,7 @@ import yaml
 from cosim.errors import BadInput
 from cosim.sweep.expand import Case, format_value
 
-__all__ = ["METRIC_COLUMNS", "ResultStore", "read_results", "csv_columns"]
+__all__ = ["METRIC_COLUMNS", "ResultStore", "read_results", "csv_columns", "git_provenance"]
 
 METRIC_COLUMNS = ["scenario", "EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA", "peak_bounce_acc", "breakdowns",
                   "wall_time_s", "status", "case"]
@@ -65,6 +65,20 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, (str, int, float, bool)) or value is None:
         return value
     return str(value)
+
+
+def git_provenance(cwd: str | Path | None = None) -> str:
+    """'commit abc1234' (+ ' with uncommitted changes') of the code in cwd, '' if git cannot tell."""
+    import subprocess
+
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True,
+                              timeout=10, cwd=cwd).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, check=True, timeout=10, cwd=cwd).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return f"commit {head}" + (" with uncommitted changes" if dirty else "")
 
 
 def read_results(out_dir: str | Path) -> list[dict[str, str]]:
