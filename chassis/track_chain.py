@@ -17,7 +17,7 @@ rigid bodies ~0.65 ms, capsule + 12 multibody segments ~0.9 ms, box + segments ~
 Everything that turns with the track is spheres (notes: implicit
 cylinders and mesh teeth let contact normals run away): load wheels and idler as twin
 spheres at +-0.14 m across the track, sprocket core twin spheres under the shoes, each
-tooth a twin sphere of radius 11 mm that sits in the 30 mm gap between shoes at a hinge.
+tooth a sphere of radius 11 mm on the track centre line that sits between shoes at a hinge.
 Wheels and idler do not turn (frictionless against the shoes, wheel spin inertia
 neglected). Drive: as for the band, the hull's x joint holds the speed (velocity motor) and
 the traction it supplies is moved to the track's ground side by a pitch moment (the motor
@@ -351,6 +351,8 @@ class ChainImpl:
                     break
             shapes.append(pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, physicsClientId=cid))
             k = j
+        # a static multibody: as a static rigid body (maximal coordinates) the step was ~10 %
+        # cheaper but shoes sank 6 mm into the road and the replay error grew 20x
         self.ground = pb.createMultiBody(0, shapes[0], -1, [0, 0, 0], physicsClientId=cid)
         self.ground_parts = [self.ground]
         for s in shapes[1:]:

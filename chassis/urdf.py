@@ -100,7 +100,7 @@ def hull_urdf(params: ChassisParameters, *, chain: bool) -> str:
         r_tooth = sprocket_tooth_radius(p)
         for k in range(p.sprocket_teeth):
             a = 2.0 * math.pi * k / p.sprocket_teeth
-            shapes.append(_twin(r_tooth, x=rp * math.cos(a), z=rp * math.sin(a)))
+            shapes.append(_sphere(rp * math.cos(a), 0.0, rp * math.sin(a), r_tooth))
         body = "\n".join(shapes)
         parts.append(f'<link name="sprocket">{_inertial(ms, is_, is_, is_)}{body}</link>')
         parts.append(_joint("sprocket", "continuous", "hull", "sprocket", (p.sprocket_x_m, 0.0, p.sprocket_z_m),
