@@ -12,7 +12,7 @@ inputs re-extrapolated per sub-step) and reads their outputs at t_n+1; the power
 residuals are updated; every observer receives the row at t_n+1.
 
 The row an observer sees (columns fixed at start): ``time``, then every output of every
-unit as ``unit.variable``, then every driven input (connected or event-written) as
+unit as ``unit.variable``, then every connected input, then every event-written input, as
 ``unit.variable`` holding the value used over the step that ended at that time (at
 t0: the value the first step will use with constant extrapolation), then per power port
 ``energy[<port>].step_J`` and ``energy[<port>].total_J`` (residual of the step and the
@@ -178,7 +178,7 @@ class Core:
             for u in self.units
         ]
         out_index = [{n: i for i, n in enumerate(names)} for names in self.out_names]
-        # driven inputs: connected first (connection order), then event-only ones
+        # driven inputs: connected ones (set every step) and event-only ones (set when an event fires)
         self.in_names: list[list[str]] = [[] for _ in self.units]
         routes: list[list[tuple[int, int, float, float, bool, bool]]] = [[] for _ in self.units]
         self.connected_outputs: list[list[int]] = [[] for _ in self.units]
@@ -190,10 +190,14 @@ class Core:
             routes[tu].append((su, si, c.gain, c.offset, real, c.is_identity))
             if si not in self.connected_outputs[su]:
                 self.connected_outputs[su].append(si)
+        self.ev_names: list[list[str]] = [[] for _ in self.units]
         for uname, var in event_targets:
             u = idx[uname]
-            if var not in self.in_names[u]:
-                self.in_names[u].append(var)
+            if var not in self.in_names[u] and var not in self.ev_names[u]:
+                self.ev_names[u].append(var)
+        self.ev_slot = [{n: j for j, n in enumerate(names)} for names in self.ev_names]
+        self.ev_inputs = [[_start(vars_[u.name][n]) for n in names] for u, names in zip(self.units, self.ev_names)]
+        self.ev_setters: list[Any] = []
         self.routes = routes
         self.in_slot = [{n: j for j, n in enumerate(names)} for names in self.in_names]
         self.getters: list[Any] = []
@@ -276,6 +280,7 @@ class Core:
         """Compile each unit's getter/setter (after ``setup``: an FMU needs its instance)."""
         self.getters = [_getter(u, names) for u, names in zip(self.units, self.out_names)]
         self.setters = [_setter(u, names) if names else None for u, names in zip(self.units, self.in_names)]
+        self.ev_setters = [_setter(u, names) if names else None for u, names in zip(self.units, self.ev_names)]
 
         self.fast_ok = all(m == 1 for m in self.sub)
         self.steppers = [_stepper(u) for u in self.units]
@@ -472,6 +477,8 @@ class Core:
             r.extend(self.hist[u][0])
         for vals in self.inputs:
             r.extend(vals)
+        for vals in self.ev_inputs:
+            r.extend(vals)
         for k in range(len(self.ports)):
             r.append(self.port_step[k])
             r.append(self.port_total[k])
@@ -482,6 +489,8 @@ class Core:
         for name, outs in zip(self.unit_names, self.out_names):
             cols.extend(f"{name}.{v}" for v in outs)
         for name, ins in zip(self.unit_names, self.in_names):
+            cols.extend(f"{name}.{v}" for v in ins)
+        for name, ins in zip(self.unit_names, self.ev_names):
             cols.extend(f"{name}.{v}" for v in ins)
         for p in self.ports:
             cols.append(f"energy[{p.name}].step_J")
@@ -683,15 +692,15 @@ class Master:
             fast = None
             compile_at = core.order if core.fast_ok else -1
             compile_fast = getattr(self.algorithm, "compile", None)
-            inputs, in_slot = core.inputs, core.in_slot
+            ev_inputs, ev_slot, ev_setters = core.ev_inputs, core.ev_slot, core.ev_setters
             for n in range(n_total):
                 t = t0 + n * h
                 if n == compile_at and compile_fast is not None:
                     fast = compile_fast(core)
                 while ev_i < n_ev and events[ev_i][0] <= n:
                     _, u, e = events[ev_i]
-                    inputs[u][in_slot[u][e.variable]] = e.value
-                    core.setters[u](inputs[u])
+                    ev_inputs[u][ev_slot[u][e.variable]] = e.value
+                    ev_setters[u](ev_inputs[u])
                     ev_i += 1
                 if fast is not None:
                     fast(t, h)
