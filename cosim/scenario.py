@@ -16,13 +16,16 @@ picks the class where there is a choice):
   the bare name is accepted for the defaults), ``macro_step_s`` > 0 (s),
   ``extrapolation`` (constant|linear|quadratic), ``energy_correction``, ``start_time_s``,
   ``end_time_s`` (s).
-- ``road``: ``trapezoid`` | ``step`` | ``crts_rail`` | ``points`` (lengths in m, x along the
-  direction of travel from the chassis' start, z up).
+- ``road``: ``trapezoid`` | ``step`` | ``crts_rail`` | ``points`` | ``flat`` (lengths in m, x
+  along the direction of travel from the hull's start position, z up; the meaning and
+  defaults of each field are chassis.road.Road's).
 - ``speed_kmh``: constant forward speed (km/h, default 1 as in the paper).
 - ``events``: valve/pump schedule; ``mode`` (road, lift, hold_wheels, hold_tension, hold
   = hold_tension) per domain-notes section 3, or explicit ``set`` writes.
-- ``outputs``: which variables to record (patterns, ``*`` glob in the variable part) and
-  ``decimation`` (record every n-th macro step).
+- ``outputs``: which variables to record (patterns, ``*`` glob in the variable part),
+  ``decimation`` (record every n-th macro step) and ``ride_window_s`` (the EF window).
+
+Cross-field rule: the macro step is a whole multiple of the chassis' physics step.
 
 Signs and units follow docs/architecture.md (SI, compression positive at the cylinders).
 Relative paths are resolved against the YAML file's folder. Loading reports every problem
