@@ -15,7 +15,8 @@ What it keeps (and how):
   the idler stays fixed in the hull, its displacement output is the one that keeps the
   band length constant (half the change of the centre-polygon length), kinematic only.
 - Tension on the wheels: a wheel the band wraps from below is pulled along both spans
-  leaving it with T (the end wheels up towards idler and sprocket); the hull takes the
+  leaving it with T (the end wheels up towards idler and sprocket), if it reaches past the
+  line its neighbours' band would take; the hull takes the
   reaction at idler and sprocket. This loads the suspension by ~2 T sin(run angle), as
   the chain does; and the weight of the top run, idler and sprocket hangs on the hull there.
 Not kept: the rest of the band's mass, shoe chatter, slack-track dynamics (the tension is set, not solved). Contacts are frictionless: traction is what the speed control
@@ -247,8 +248,8 @@ def band_forces(state, f_cyl, tension, top_weight, hx, hz0, rad, body, lower_run
 
     # tension: the band wrapped under a wheel pulls it along both spans leaving it (tangent
     # directions; up into the hull at the end wheels); the hull takes the reaction where the
-    # front and rear runs leave the idler and the sprocket. A wheel the band would leave (net
-    # pull pointing down) gets nothing.
+    # front and rear runs leave the idler and the sprocket. A wheel the band would leave (inside
+    # the line from its neighbours) gets nothing.
     if tension > 0.0:
         for m in range(1, nl - 1):
             j = lower_run[m]
@@ -268,7 +269,13 @@ def band_forces(state, f_cyl, tension, top_weight, hx, hz0, rad, body, lower_run
             faz = tension * daz / la
             fbx = tension * dbx / lb
             fbz = tension * dbz / lb
-            if (fax + fbx) * ezx + (faz + fbz) * ezz <= 0.0:
+            # wrapped only if the circle reaches past the band's line from a to bb; at that
+            # limit both spans line up and the pull is zero, so the force stays continuous
+            t1x, t1z, t2x, t2z = _tangent(cx[a], cz[a], rad[a], cx[bb], cz[bb], rad[bb])
+            ux = t2x - t1x
+            uz = t2z - t1z
+            lu = math.sqrt(ux * ux + uz * uz)
+            if (cx[j] - t1x) * (uz / lu) + (cz[j] - t1z) * (-ux / lu) + rad[j] <= 0.0:
                 continue
             _apply(fax, faz, qax, qaz, body[j], X, Z, ezx, ezz, out_q, out_wheel_force, False)
             _apply(fbx, fbz, qbx, qbz, body[j], X, Z, ezx, ezz, out_q, out_wheel_force, False)
