@@ -28,6 +28,10 @@ __all__ = [
     "render_markdown",
     "make_figures",
     "generate",
+    "ride_ef",
+    "active_window",
+    "ef_sensitivity",
+    "check_table",
     "PAPER",
     "CRITERIA",
 ]
@@ -346,6 +350,70 @@ def _mark(a: bool | None) -> str:
     return {True: "yes", False: "**no**", None: "no data"}[a]
 
 
+RIDE_COLUMNS = ("chassis.hull.az", "chassis.hull.z", "chassis.hull.pitch_acc", "chassis.hull.pitch")
+
+
+def ride_ef(df: Any, *, window_s: tuple[float, float], block_s: float | None = None) -> float:
+    """EF (paper 5.1) of a run's series over window_s = (t0, t1) (s): CF = max|s| / rms(s)
+    of BA, BD, AA, PA with BD and PA from their values at t0; block_s: average the
+    signals over consecutive blocks of that length first (a coarser output rate)."""
+    import numpy as np
+
+    t = df["time"].to_numpy()
+    m = (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
+    sig = [df[c].to_numpy()[m] for c in RIDE_COLUMNS]
+    sig[1] = sig[1] - sig[1][0]
+    sig[3] = sig[3] - sig[3][0]
+    if block_s:
+        dt = float(np.median(np.diff(t[m])))
+        n = max(1, int(round(block_s / dt)))
+        k = len(sig[0]) // n
+        sig = [x[: k * n].reshape(k, n).mean(axis=1) for x in sig]
+    ef = 0.0
+    for x in sig:
+        rms = float(np.sqrt(np.mean(x * x)))
+        ef += (float(np.max(np.abs(x))) / rms) ** 2 if rms > 0 else math.nan
+    return ef
+
+
+def active_window(df: Any, *, settle_s: float = 1.0, fraction: float = 0.05, margin_s: float = 0.5) -> tuple[float, float]:
+    """The traverse: from margin_s before the first to margin_s after the last sample
+    (after settle_s) where |bounce acceleration| exceeds ``fraction`` of its peak (s)."""
+    import numpy as np
+
+    t = df["time"].to_numpy()
+    a = np.abs(df["chassis.hull.az"].to_numpy())
+    m = t >= settle_s
+    hot = np.nonzero(m & (a > fraction * a[m].max()))[0]
+    if len(hot) == 0:
+        return float(t[m][0]), float(t[-1])
+    return max(settle_s, float(t[hot[0]]) - margin_s), min(float(t[-1]), float(t[hot[-1]]) + margin_s)
+
+
+def ef_sensitivity(data: SweepData | None, values: list[float]) -> list[str]:
+    """Markdown table: the same runs' EF as run, over the traverse only, and on 10 ms block
+    means, per barrier and parameter value (how much the metric's definition moves it)."""
+    if data is None:
+        return []
+    out = ["| case | EF as run (window) | EF over the traverse only (window) | EF of 10 ms means, as-run window |",
+           "|---|---|---|---|"]
+    for b in BARRIERS:
+        for v in values:
+            r = data.row(b, v)
+            df = data.series(b, v, list(RIDE_COLUMNS)) if r else None
+            if df is None or not all(c in df for c in RIDE_COLUMNS):
+                continue
+            summ = data.folder / "cases" / r["case"] / "summary.json"
+            w = json.loads(summ.read_text()).get("ride_window_s") if summ.exists() else None
+            w0 = (w[0] if w and w[0] is not None else float(df["time"].iloc[0]),
+                  w[1] if w and w[1] is not None else float(df["time"].iloc[-1]))
+            act = active_window(df)
+            out.append(f"| {b}, {data.param.split('.')[-1]} = {v:g} | {_fmt(r['EF'])} ({w0[0]:g}-{w0[1]:g} s) | "
+                       f"{_fmt(ride_ef(df, window_s=act))} ({act[0]:.2f}-{act[1]:.2f} s) | "
+                       f"{_fmt(ride_ef(df, window_s=w0, block_s=0.01))} |")
+    return out if len(out) > 2 else []
+
+
 def check_table(folder: str | Path) -> list[str]:
     """Markdown table of a check sweep's rows (every status): its swept columns,
     scenario, EF, peak bounce acceleration, breakdown count, wall time, status."""
@@ -379,10 +447,12 @@ def check_table(folder: str | Path) -> list[str]:
 
 def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Path,
                     sources: Mapping[str, str], preamble: str = "",
-                    checks: Mapping[str, str | Path] | None = None) -> str:
+                    checks: Mapping[str, str | Path] | None = None,
+                    sensitivity: list[str] | None = None) -> str:
     """The comparison document. figures: image files (linked relative to doc_dir);
     sources: sweep name -> where its results came from (folder, command); checks:
-    title -> folder of a check sweep (runs that show why we disagree), shown as tables."""
+    title -> folder of a check sweep (runs that show why we disagree), shown as tables;
+    sensitivity: the lines of ef_sensitivity's table."""
     agree = sum(1 for v in verdicts if v.agrees)
     total = sum(1 for v in verdicts if v.agrees is not None)
     lines = [
@@ -410,13 +480,19 @@ def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Pa
         lines += [f"## {title}", "", "| statement | paper | ours | agrees | criterion |", "|---|---|---|---|---|"]
         for v in vs:
             cells = [v.statement, v.paper, v.ours, _mark(v.agrees), v.criterion]
-            lines.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
+            lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
         lines.append("")
         noted = [v for v in vs if v.note]
         for v in noted:
             lines += [f"- **{v.statement}** ({_mark(v.agrees)}): {v.note}"]
         if noted:
             lines.append("")
+    if sensitivity:
+        lines += ["## How much the metric's definition moves EF (same runs, re-evaluated)", "",
+                  "EF recomputed here from each run's recorded series (paper 5.1 formula): over the window "
+                  "the run used, over the traverse only (from 0.5 s before the first to 0.5 s after the last "
+                  "sample with |bounce acceleration| above 5 % of its peak), and on 10 ms block means "
+                  "(a coarser output rate, as a plotted or sampled signal would be).", "", *sensitivity, ""]
     if checks:
         lines += ["## Checks (runs behind the explanations)", ""]
         for title, folder in checks.items():
@@ -566,5 +642,6 @@ def generate(
         src.setdefault(k, f"`{v}` ({n} ok case(s))" if data else f"`{v}`: no sweep.csv")
     out_md.parent.mkdir(parents=True, exist_ok=True)
     out_md.write_text(render_markdown(verdicts, figures=figs, doc_dir=out_md.parent, sources=src,
-                                      preamble=preamble, checks=checks))
+                                      preamble=preamble, checks=checks,
+                                      sensitivity=ef_sensitivity(sweeps.get("diameter"), [0.0015, 0.006, 0.012])))
     return out_md, verdicts

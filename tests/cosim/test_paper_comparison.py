@@ -127,3 +127,22 @@ def test_check_sweeps_are_tabulated_with_every_status(tmp_path):
     text = md.read_text()
     assert "### macro step at d = 1.5 mm" in text
     assert "| 0.001 | trapezoid | 30.000 |" in text and "diverged: x" in text
+
+
+def test_ride_ef_of_sines_is_eight_and_active_window_finds_the_burst():
+    from cosim.paper_comparison import active_window, ride_ef
+
+    t = np.arange(0.0, 20.0 + 1e-9, 1e-3)
+    # four sines over whole periods: CF = sqrt(2) each, so EF = 4 * 2 = 8 (paper 5.1 formula)
+    df = pd.DataFrame({"time": t, "chassis.hull.az": np.sin(2 * np.pi * 1.0 * t),
+                       "chassis.hull.z": np.sin(2 * np.pi * 0.5 * t), "chassis.hull.pitch_acc": np.sin(2 * np.pi * 2.0 * t),
+                       "chassis.hull.pitch": np.sin(2 * np.pi * 0.25 * t)})
+    assert ride_ef(df, window_s=(0.0, 20.0)) == pytest.approx(8.0, rel=2e-3)
+    assert ride_ef(df, window_s=(0.0, 20.0), block_s=0.01) == pytest.approx(8.0, rel=5e-3)  # slow sines survive
+    burst = df.copy()
+    burst["chassis.hull.az"] = np.where((t > 5.0) & (t < 9.0), np.sin(2 * np.pi * 3 * t), 0.0)
+    t0, t1 = active_window(burst)
+    assert t0 == pytest.approx(4.5, abs=0.01) and t1 == pytest.approx(9.5, abs=0.01)
+    # a quiet stretch inflates CF: the burst over 19 s vs over its own 4 s, CF^2 ratio ~ 19/4
+    whole = ride_ef(burst, window_s=(1.0, 20.0)) - ride_ef(df, window_s=(1.0, 20.0)) + 2.0
+    assert whole == pytest.approx(2.0 * 19.0 / 4.0, rel=0.05)
