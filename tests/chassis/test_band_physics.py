@@ -45,6 +45,21 @@ def test_static_sag_matches_hand_equilibrium(make_chassis):
     assert ch.get_value("hull.z") == pytest.approx(-0.020, abs=1e-6)
     pitch_hand = -float(np.sum((x_hand - x_hand.mean()) * xs) / np.sum(xs**2))
     assert ch.get_value("hull.pitch") == pytest.approx(pitch_hand, abs=2e-6)
+    # the band keeps its length: the front and rear runs (centre lines idler - wheel 1 and
+    # wheel 6 - sprocket, hull frame) shorten as the wheels come up; the idler takes up
+    # half the length change (compression positive = pushed in)
+
+    def runs(q1: float, q6: float) -> float:
+        front = math.hypot(p.idler_x_m - xs[0], p.idler_z_m - (p.wheel_centre_z_m + q1))
+        rear = math.hypot(p.sprocket_x_m - xs[5], p.sprocket_z_m - (p.wheel_centre_z_m + q6))
+        return front + rear
+
+    x0 = p.static_compression_m
+    d_idler = 0.5 * (runs(x_hand[0], x_hand[5]) - runs(x0, x0))
+    # the spans between wheels change too, by the tiny pitch-induced differences
+    spans = sum(math.hypot(xs[i] - xs[i + 1], x_hand[i] - x_hand[i + 1]) - (xs[i] - xs[i + 1]) for i in range(5))
+    assert ch.get_value("tension.displacement") == pytest.approx(d_idler + 0.5 * spans, abs=1e-6)
+    assert ch.get_value("tension.displacement") < -0.005
 
 
 def _frequency(signal: np.ndarray, h: float) -> float:
