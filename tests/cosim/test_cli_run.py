@@ -233,3 +233,15 @@ def test_steps_cli_writes_csv_table_and_plots(fakes: None, built_fmu: Path, tmp_
     assert (out / "error_vs_step.png").exists() and (out / "error_vs_cost.png").exists()
     assert "| algorithm |" in (out / "steps.md").read_text()
     shutil.rmtree(out)
+
+
+@pytest.mark.parametrize("item,what", [
+    ("master.macro_step_s=-1", "greater than 0"),
+    ("master.macrostep=1", "unknown field 'macrostep'"),
+    ("nonsense", "write KEY=VALUE"),
+])
+def test_run_bad_set_exits_2(item: str, what: str, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    p = write(tmp_path, "master: {end_time_s: 1}\nroad: {type: flat}\n")
+    code, _, err = run_cli(["run", str(p), "--set", item, "--out", str(tmp_path / "o"), "--no-progress"], capsys)
+    assert code == 2 and what in err, err
+    assert not (tmp_path / "o").exists()
