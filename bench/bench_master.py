@@ -1,6 +1,6 @@
 """Benchmark of the co-simulation master's own cost per macro step; prints JSON.
 
-Master runs are timed as T(N + 1 steps) - T(1 step), so the setup (FMU
+Master runs are timed by their loop alone (RunResult.loop_time_s), so the setup (FMU
 instantiation, transition matrices) is not in the per-step cost. Three measurements, each repeated ``--rounds`` times interleaved (so machine load hits
 all of them alike) and reported as medians, in microseconds per macro step (wall time):
 
@@ -61,10 +61,17 @@ def _timed(fn) -> float:
 
 
 def _marginal(make_master, steps: int, h: float) -> float:
-    """Time of ``steps`` macro steps without the run's setup: T(steps + 1) - T(1)."""
-    one = _timed(lambda: make_master().run(h))
-    full = _timed(lambda: make_master().run((steps + 1) * h))
-    return full - one
+    """Wall time of ``steps`` macro steps, the master's loop alone (RunResult.loop_time_s:
+    no setup, instantiation or first-call compilation inside the FMUs' setup)."""
+    gc.collect()
+    gc.disable()
+    try:
+        r = make_master().run(steps * h)
+    finally:
+        gc.enable()
+    if not r.ok:
+        raise RuntimeError(f"benchmark run failed: {r.message}")
+    return r.loop_time_s
 
 
 def bench_scripted(steps: int, h: float) -> dict:

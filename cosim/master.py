@@ -62,7 +62,9 @@ class RunResult:
 
     status: ``completed`` / ``stopped`` (a unit asked to stop: UnitError, e.g. fmi2Discard)
     / ``failed`` (any other error) / ``interrupted`` (Ctrl-C); steps: macro steps done;
-    end_time_s: last communication point reached; error: the exception, if any.
+    end_time_s: last communication point reached; error: the exception, if any;
+    wall_time_s: the whole run (setup, initialisation, steps, observers' finish);
+    loop_time_s: the macro-step loop alone (wall, s).
     """
 
     status: str
@@ -74,6 +76,7 @@ class RunResult:
     message: str = ""
     error: BaseException | None = None
     algorithm: dict = field(default_factory=dict)
+    loop_time_s: float = 0.0
     extrapolation: str = "constant"
 
     @property
@@ -96,6 +99,7 @@ class RunResult:
             "end_time_s": self.end_time_s,
             "macro_step_s": self.macro_step_s,
             "wall_time_s": self.wall_time_s,
+            "loop_time_s": self.loop_time_s,
             "message": self.message,
             "algorithm": self.algorithm,
             "extrapolation": self.extrapolation,
@@ -648,6 +652,7 @@ class Master:
         wall0 = _time.perf_counter()
         status, message, error = "completed", "", None
         n = 0
+        loop0 = loop1 = None
         core: Core | None = None
         units = self.system.units
         started: list[Any] = []
@@ -693,6 +698,7 @@ class Master:
             compile_at = core.order if core.fast_ok else -1
             compile_fast = getattr(self.algorithm, "compile", None)
             ev_inputs, ev_slot, ev_setters = core.ev_inputs, core.ev_slot, core.ev_setters
+            loop0 = _time.perf_counter()
             for n in range(n_total):
                 t = t0 + n * h
                 if n == compile_at and compile_fast is not None:
@@ -712,6 +718,7 @@ class Master:
                     for ob in observers:
                         ob.observe(n + 1, t1, row)
             n = n_total
+            loop1 = _time.perf_counter()
         except UnitError as exc:
             status, message, error = "stopped", str(exc), exc
         except KeyboardInterrupt as exc:
@@ -731,6 +738,7 @@ class Master:
             error=error,
             algorithm=self.algorithm.describe(),
             extrapolation=self.extrapolation,
+            loop_time_s=((loop1 or _time.perf_counter()) - loop0) if loop0 is not None else 0.0,
         )
         for ob in self.observers:
             try:

@@ -8,7 +8,10 @@ along +x. Both save their whole internal state in get/set FMU state.
 
 * ``CosimSampleMass``: parameters ``mass`` (kg), ``x0`` (m), ``v0`` (m/s),
   ``stop_time`` (s; do_step returns False past it -> fmi2Discard; <= 0 never),
-  ``raise_time`` (s; do_step raises past it -> fmi2Error/Fatal; <= 0 never);
+  ``raise_time`` (s; do_step raises past it -> fmi2Error/Fatal; <= 0 never),
+  ``force_gain`` (1; -1 when the force input resists +x, e.g. a compression-positive
+  cylinder force), ``bias_force`` (N, a constant force along +x, e.g. a carried weight);
+  m a = force_gain * force + bias_force;
   input ``force``; outputs ``position``, ``velocity``.
 * ``CosimSampleSpring``: parameters ``stiffness`` (N/m), ``damping`` (N s/m),
   ``extension0`` (m, initial extension = the mass's x0), ``stop_limit`` (m, end-stop
@@ -38,11 +41,13 @@ class CosimSampleMass(Fmi2Slave):
         self.v0 = 0.0
         self.stop_time = 0.0
         self.raise_time = 0.0
+        self.force_gain = 1.0
+        self.bias_force = 0.0
         self.force = 0.0
         self.position = 0.0
         self.velocity = 0.0
         self._started = False
-        for n in ("mass", "x0", "v0", "stop_time", "raise_time"):
+        for n in ("mass", "x0", "v0", "stop_time", "raise_time", "force_gain", "bias_force"):
             self.register_variable(Real(n, causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
         self.register_variable(Real("force", causality=Fmi2Causality.input))
         self.register_variable(Real("position", causality=Fmi2Causality.output))
@@ -56,13 +61,14 @@ class CosimSampleMass(Fmi2Slave):
             return False
         if self.raise_time > 0 and current_time + step_size > self.raise_time + 1e-12:
             raise RuntimeError("scripted failure inside the FMU")
-        a = self.force / self.mass
+        a = (self.force_gain * self.force + self.bias_force) / self.mass
         self.position += self.velocity * step_size + 0.5 * a * step_size * step_size
         self.velocity += a * step_size
         return True
 
     def _get_fmu_state(self):
-        return {k: getattr(self, k) for k in ("mass", "x0", "v0", "stop_time", "raise_time", "force", "position", "velocity")}
+        return {k: getattr(self, k) for k in ("mass", "x0", "v0", "stop_time", "raise_time",
+                                              "force_gain", "bias_force", "force", "position", "velocity")}
 
     def _set_fmu_state(self, state):
         for k, v in state.items():
