@@ -14,8 +14,14 @@ as the velocity change the integrator made over the last do_step divided by its 
 PyBullet integrates semi-implicitly (v_{n+1} = v_n + h a_n), so dv/h is exactly the
 acceleration it applied (forces, contacts and constraints), not a noisy derivative of
 positions; over a multi-step do_step it is the mean of the per-step accelerations.
-Drive: the forward speed is held at `speed_m_per_s` (band: velocity motor on the hull's
-x joint with traction moved to the band's ground side; chain: sprocket velocity motor).
+Drive (both tracks): the forward speed is held at `speed_m_per_s` by a velocity motor on
+the hull's x joint (force limit drive_force_max_n); the traction it supplies is moved to
+the track's ground side by a pitch moment (the band computes the traction exactly each
+step, the chain takes the motor force of the previous step). The chain's sprocket turns
+freely with the chain.
+Start: the hull is placed at rest on flat road with every wheel at static_compression_m;
+the inputs start at static_cylinder_forces() (which hold it there) and tension.force at
+2 x track_pretension_n.
 """
 from __future__ import annotations
 
@@ -32,6 +38,7 @@ import pybullet as pb
 from chassis.params import ChassisParameters
 from chassis.road import Road
 from chassis.track_band import BandGeometry, band_forces, convex_vertices
+from chassis.track_chain import ChainImpl
 from chassis.urdf import JOINT_PITCH, JOINT_WHEEL0, JOINT_X, JOINT_Z, hull_urdf
 
 __all__ = ["TrackedChassis", "Variable", "ChassisState"]
@@ -139,16 +146,9 @@ class TrackedChassis:
         self._st = np.zeros(18)
         self._steps = 0
         self._acc = [0.0, 0.0]
-        self._wheel_force = np.zeros(6)
-        self._idler = np.zeros(2)
-        self._tension_out = math.nan
         self._ctrl_joints = list(range(JOINT_Z, JOINT_WHEEL0 + 6))
         self._read_joints = list(range(_N_HULL_JOINTS))
-        if track == "band":
-            self._impl: _BandImpl | object = _BandImpl(self)
-        else:
-            from chassis.track_chain import ChainImpl
-            self._impl = ChainImpl(self)
+        self._impl: _BandImpl | ChainImpl = _BandImpl(self) if track == "band" else ChainImpl(self)
         self._read()
         self._z0 = self._st[1]
         self._static_forces = _static_cylinder_forces(self)
