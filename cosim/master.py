@@ -543,7 +543,8 @@ class Master:
     spring given a displacement): after each macro step their inputs are set to the
     values at t_n+1 and their outputs re-read, so an output at t_n+1 does not carry the
     step-mean input (without this, such an output is only first-order accurate whatever
-    the extrapolation).
+    the extrapolation). ``"auto"``: the units whose ``direct_feedthrough`` is True
+    (FMUUnit reads it from ModelStructure; pythonfmu FMUs always say True).
     """
 
     def __init__(
@@ -559,7 +560,7 @@ class Master:
         observers: Sequence[Any] = (),
         events: Sequence[Event] = (),
         substeps: Mapping[str, int] | None = None,
-        feedthrough: Sequence[str] = (),
+        feedthrough: Sequence[str] | str = (),
     ) -> None:
         if not (isinstance(macro_step, (int, float)) and math.isfinite(macro_step) and macro_step > 0):
             raise BadInput(f"macro_step must be a positive number of seconds, got {macro_step!r}", field="macro_step")
@@ -582,6 +583,8 @@ class Master:
                 raise BadInput(f"substeps: no unit {name!r}; units: {', '.join(system.variables)}", field="substeps")
             if not isinstance(m, int) or m < 1:
                 raise BadInput(f"substeps[{name}] = {m!r} must be an integer >= 1", field="substeps")
+        if feedthrough == "auto":
+            feedthrough = [u.name for u in system.units if getattr(u, "direct_feedthrough", False)]
         self.feedthrough = list(feedthrough)
         for name in self.feedthrough:
             if name not in system.variables:

@@ -208,3 +208,12 @@ def test_direct_feedthrough_from_model_structure(sample_fmus, tmp_path):
             '</ModelStructure></fmiModelDescription>',
         )
     assert FMUUnit(fmu).direct_feedthrough is False
+
+
+def test_feedthrough_auto_picks_the_spring_and_restores_second_order(sample_fmus):
+    """feedthrough='auto' selects the units declaring direct feedthrough; with linear
+    extrapolation that gives the same second-order result as naming the spring."""
+    e_auto = [run(sample_fmus, h, extrapolation="linear", feedthrough="auto")[0] for h in (2e-3, 1e-3)]
+    e_named, _ = run(sample_fmus, 2e-3, extrapolation="linear", feedthrough=["spring", "mass"])
+    assert 1.8 <= math.log2(e_auto[0] / e_auto[1]) <= 2.2
+    assert e_auto[0] == pytest.approx(e_named, rel=1e-9)
