@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import difflib
 import itertools
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -177,6 +178,10 @@ def validate_connections(
     for conn in connections:
         if not isinstance(conn, Connection):
             raise ConnectionError(f"not a Connection: {conn!r}")
+        if not (math.isfinite(conn.gain) and math.isfinite(conn.offset)):
+            raise ConnectionError(
+                f"connection {conn}: gain and offset must be finite numbers", source=conn.source, target=conn.target
+            )
         src = _lookup(conn.source, "source", conn, units)
         tgt = _lookup(conn.target, "target", conn, units)
         if src.causality != "output":

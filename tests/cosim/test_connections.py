@@ -95,3 +95,8 @@ def test_pattern_onto_one_target_is_refused():
 def test_malformed_reference():
     with pytest.raises(ConnectionError, match="not 'unit.variable'"):
         validate_connections([Connection("hydraulics", "chassis.cylinder[1].force")], UNITS)
+
+
+def test_non_finite_gain_is_refused():
+    with pytest.raises(ConnectionError, match="finite"):
+        validate_connections(connect("hydraulics.force_kn", "chassis.cylinder[1].force", gain=float("inf")), UNITS)
