@@ -1,0 +1,191 @@
+"""pythonfmu3 slave of the hydropneumatic circuit (FMI 3.0 co-simulation): variables, physics calls.
+
+The FMI 3.0 twin of fmus/slave/hydropneumatic_slave.py: the same physics package (bundled
+under a content-hashed name), the same manifest (parameter names, defaults, units, bounds,
+plus the SI exponents of every unit for FMI 3.0's UnitDefinitions), the same variable
+names, plus the independent variable ``time`` FMI 3.0 requires. Runtime needs: numpy, numba.
+
+Signs and units: see the physics package (compression positive, SI, absolute pressures).
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import shutil
+import sys
+import threading
+from pathlib import Path
+
+from pythonfmu3 import (Boolean, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3StepResult, Fmi3Variability, Float64,
+                        Int32, Unit)
+
+_HERE = Path(__file__).resolve().parent
+_MANIFEST = json.loads((_HERE / "manifest.json").read_text())
+
+
+def _physics_root() -> Path:
+    """A stable per-user copy of the physics so numba's on-disk cache is reused (see the FMI 2.0 slave)."""
+    pkg = _MANIFEST["physics_package"]
+    root = Path(os.environ.get("HYDROPNEUMATIC_FMU_CACHE", Path.home() / ".cache" / "hydropneumatic-fmu"))
+    try:
+        dst = root / pkg
+        if not (dst / "__init__.py").exists():
+            root.mkdir(parents=True, exist_ok=True)
+            tmp = root / f".{pkg}.{os.getpid()}.tmp3"
+            shutil.rmtree(tmp, ignore_errors=True)
+            shutil.copytree(_HERE / pkg, tmp)
+            try:
+                os.replace(tmp, dst)
+            except OSError:  # another process won the race: its copy is identical
+                shutil.rmtree(tmp, ignore_errors=True)
+        return root
+    except OSError:
+        return _HERE
+
+
+def _import_physics():
+    root = str(_physics_root())
+    # first on sys.path even if already there: a builder's or the FMU's resources folder
+    # (also holding the package) ahead of it would be a fresh path for numba's cache,
+    # i.e. a recompile of every kernel (~30 s, measured)
+    while root in sys.path:
+        sys.path.remove(root)
+    sys.path.insert(0, root)
+    pkg = _MANIFEST["physics_package"]
+    return (importlib.import_module(pkg + ".circuit"), importlib.import_module(pkg + ".layout"),
+            importlib.import_module(pkg + ".interface"))
+
+
+_circuit_mod, L, _interface = _import_physics()
+
+
+def _warm_kernels() -> None:
+    import numpy as np
+
+    c = _circuit_mod.Circuit(np.array([p["default"] for p in _MANIFEST["parameters"]]))
+    c.initialize()
+    c.step(1e-3)
+    c.outputs()
+
+
+# numba kernels loaded on a plain Python thread, not from inside the FMU's C++ call
+# (the FMI 2.0 slave's measured heap corruption at exit otherwise)
+_warm = threading.Thread(target=_warm_kernels, name="hydropneumatic3-warm")
+_warm.start()
+_warm.join()
+
+
+class Hydropneumatic3(Fmi3Slave):
+    """Six-cylinder hydropneumatic suspension circuit of the half-vehicle (Qin et al. 2021), FMI 3.0."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        import numpy as np
+
+        self.modelName = _MANIFEST["model_identifier"]
+        self.author = "hydrocosim"
+        self.description = ("Hydropneumatic suspension circuit: six gas-spring cylinders with damping pipes, "
+                            "LuGre seal friction and end stops, valves A-D, accumulators, pump, tension cylinder")
+        self._np = np
+        self.circuit = _circuit_mod.Circuit(np.array([p["default"] for p in _MANIFEST["parameters"]], dtype=np.float64))
+        self._initialized = False
+        self.time = 0.0
+        self.register_units([Unit(name, **exps) for name, exps in _MANIFEST["unit_exponents"].items()])
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
+                                       variability=Fmi3Variability.continuous, description="Simulation time [s]",
+                                       unit="s", getter=lambda: self.time))
+        for i, p in enumerate(_MANIFEST["parameters"]):
+            self.register_variable(Float64(
+                p["name"], causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
+                description=p["description"], start=p["default"], unit=p["unit"],
+                getter=self._par_getter(i), setter=self._par_setter(i)))
+        for port in _interface.INPUTS:
+            if port.kind == "Boolean":
+                self.register_variable(Boolean(
+                    port.name, causality=Fmi3Causality.input, variability=Fmi3Variability.discrete,
+                    start=bool(self.circuit.inputs[port.index]), description=port.description,
+                    getter=self._in_getter(port.index, bool), setter=self._in_setter(port.index)))
+            else:
+                self.register_variable(Float64(
+                    port.name, causality=Fmi3Causality.input, variability=Fmi3Variability.continuous,
+                    start=0.0, unit=port.unit, description=port.description,
+                    getter=self._in_getter(port.index), setter=self._in_setter(port.index)))
+        for port in _interface.OUTPUTS:
+            if port.kind == "Integer":
+                self.register_variable(Int32(
+                    port.name, causality=Fmi3Causality.output, variability=Fmi3Variability.discrete,
+                    description=port.description, getter=self._out_getter(port.index, int)))
+            else:
+                self.register_variable(Float64(
+                    port.name, causality=Fmi3Causality.output, variability=Fmi3Variability.continuous,
+                    description=port.description, unit=port.unit or None, getter=self._out_getter(port.index)))
+
+    # -- variable plumbing ----------------------------------------------------------
+    def _par_getter(self, i):
+        return lambda: float(self.circuit.par[i])
+
+    def _par_setter(self, i):
+        def setter(value):
+            if not self._initialized:
+                self.circuit.par[i] = float(value)
+        return setter
+
+    def _in_getter(self, idx, kind=float):
+        return lambda: kind(self.circuit.inputs[idx])
+
+    def _in_setter(self, idx):
+        return lambda value: self.circuit.set_input(idx, float(value))
+
+    def _out_getter(self, idx, kind=float):
+        return lambda: kind(self.circuit.outputs()[idx])
+
+    # -- FMI life cycle -------------------------------------------------------------
+    def exit_initialization_mode(self):
+        problems = _check_parameters(self.circuit.par)
+        if problems:
+            msg = "invalid parameters: " + "; ".join(problems)
+            self.log(msg, Fmi3Status.error)
+            raise ValueError(msg)
+        self.circuit.initialize()
+        self._initialized = True
+
+    def do_step(self, current_time, step_size):
+        try:
+            self.circuit.step(step_size)
+        except _circuit_mod.CircuitStepError as exc:
+            self.log(f"t = {current_time + step_size:.6g} s: {exc}", Fmi3Status.discard)
+            return Fmi3StepResult(status=Fmi3Status.discard, terminateSimulation=True)
+        self.time = current_time + step_size
+        return Fmi3StepResult()
+
+    # -- state: the whole internal state, not only registered variables -----------------
+    def _get_fmu_state(self):
+        c = self.circuit
+        return {"state": c.state.tolist(), "inputs": c.inputs.tolist(), "par": c.par.tolist(),
+                "initialized": self._initialized, "time": self.time}
+
+    def _set_fmu_state(self, state):
+        np = self._np
+        c = self.circuit
+        c.par[:] = np.asarray(state["par"], dtype=np.float64)
+        c.inputs[:] = np.asarray(state["inputs"], dtype=np.float64)
+        c.set_state(np.asarray(state["state"], dtype=np.float64))
+        self._initialized = bool(state["initialized"])
+        self.time = float(state["time"])
+
+
+def _check_parameters(par):
+    """Bounds from the manifest (the pydantic model's) plus the physics' consistency rules."""
+    problems = []
+    for i, p in enumerate(_MANIFEST["parameters"]):
+        v = par[i]
+        if not (v == v) or v in (float("inf"), float("-inf")):
+            problems.append(f"{p['name']} = {v} is not finite")
+        elif "gt" in p and not v > p["gt"]:
+            problems.append(f"{p['name']} = {v} must be > {p['gt']}")
+        elif "ge" in p and not v >= p["ge"]:
+            problems.append(f"{p['name']} = {v} must be >= {p['ge']}")
+        elif "le" in p and not v <= p["le"]:
+            problems.append(f"{p['name']} = {v} must be <= {p['le']}")
+    return problems + _interface.consistency_problems(par)
