@@ -128,7 +128,7 @@ def _walk(path: LoopPath, pitch: float, n: int) -> tuple[list[tuple[float, float
     for _ in range(n - 1):
         x0, z0 = pts[-1]
         lo, hi = s, s + 1.2 * pitch
-        for _ in range(60):
+        for _ in range(40):
             mid = 0.5 * (lo + hi)
             x, z = path.point(mid)
             if math.hypot(x - x0, z - z0) < pitch:
@@ -171,14 +171,24 @@ def closed_hinges(p: ChassisParameters, z0: float, q0: float) -> tuple[list[tupl
     glo, ghi = gap(lo), gap(hi)
     if glo * ghi > 0:
         raise ValueError("chain cannot be closed within the idler travel: change idler_x_m or sprocket_pitch_m")
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        gm = gap(mid)
-        if (gm > 0) == (glo > 0):
-            lo, glo = mid, gm
+    # regula falsi (Illinois): the gap is smooth and monotonic in the idler position
+    d = lo
+    side = 0
+    for _ in range(60):
+        d = (lo * ghi - hi * glo) / (ghi - glo)
+        gd = gap(d)
+        if abs(gd) < 1e-10:
+            break
+        if (gd > 0) == (glo > 0):
+            lo, glo = d, gd
+            if side == -1:
+                ghi *= 0.5
+            side = -1
         else:
-            hi = mid
-    d = 0.5 * (lo + hi)
+            hi, ghi = d, gd
+            if side == 1:
+                glo *= 0.5
+            side = 1
     return hinge_points(LoopPath(_circles(p, z0, q0, d)), pitch, n), d
 
 
