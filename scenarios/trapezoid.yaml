@@ -19,12 +19,17 @@ units:
       # the FMU's static stroke under this chassis at rest (measured 19.0-21.4 mm per
       # cylinder with these hydraulic parameters): starts the hull quietly
       static_compression_m: 0.0195
+      # stop contacts on the crossing need a finer step than the chassis' 1 ms default
+      physics_step_s: 2.5e-4
 connections:
   - default                  # displacement/velocity -> FMU, forces -> chassis
 master:
+  # measured with `cosim steps` on the trapezoid (6 s, reference gauss-seidel/linear at
+  # 0.25 ms): gauss-seidel/constant at 0.5 ms is within 2.5 % (normalised RMS of bounce and
+  # pitch acceleration); at 1 ms 23 %; jacobi diverges at 1 ms
   algorithm: gauss-seidel
-  macro_step_s: 1.0e-3
-  extrapolation: linear
+  macro_step_s: 5.0e-4
+  extrapolation: constant
   energy_correction: false
   end_time_s: 20.0
 road:

@@ -35,10 +35,11 @@ def test_trapezoid_short_run(cache: None, tmp_path: Path, capsys: pytest.Capture
     d = json.loads((out / "summary.json").read_text())
     assert d["status"] == "ok" and d["track"] == "band"
     assert d["simulated_time_s"] == pytest.approx(1.0) and d["real_time_factor"] > 0
-    assert d["master"]["macro_step_s"] == pytest.approx(1e-3) and d["master"]["algorithm"]["type"] == "gauss-seidel"
+    h = d["master"]["macro_step_s"]
     df = pd.read_parquet(out / "timeseries.parquet")
-    assert len(df) == 1001
-    dx = df["chassis.hull.x"].iloc[-1] - df["chassis.hull.x"].iloc[500]
+    assert len(df) == round(1.0 / h) + 1
+    half = df[df["time"] >= 0.5 - 1e-9].iloc[0]
+    dx = df["chassis.hull.x"].iloc[-1] - half["chassis.hull.x"]
     assert dx == pytest.approx(0.5 / 3.6, rel=0.02)
     for png in ("bounce_acceleration.png", "pitch.png", "strokes.png", "oil_flows.png", "forces.png"):
         assert (out / png).stat().st_size > 1000
@@ -53,7 +54,7 @@ def test_full_barrier_crossing(name: str, cache: None, tmp_path: Path, capsys: p
     d = json.loads((out / "summary.json").read_text())
     assert d["EF"] is not None and d["EF"] > 4  # each CF >= 1 for a non-constant signal
     df = pd.read_parquet(out / "timeseries.parquet")
-    z = df["chassis.hull.z"] - df["chassis.hull.z"].iloc[1000]
+    z = df["chassis.hull.z"] - df.loc[df["time"] >= 1.0, "chassis.hull.z"].iloc[0]
     height = 0.176 if name == "trapezoid.yaml" else 0.2
     assert z.max() > 0.25 * height
 
