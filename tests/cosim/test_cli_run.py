@@ -245,3 +245,28 @@ def test_run_bad_set_exits_2(item: str, what: str, tmp_path: Path, capsys: pytes
     code, _, err = run_cli(["run", str(p), "--set", item, "--out", str(tmp_path / "o"), "--no-progress"], capsys)
     assert code == 2 and what in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_keeps_partial_results_and_exits_130(built_fmu: Path, monkeypatch: pytest.MonkeyPatch,
+                                                     tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Ctrl-C at t = 0.25 s: the rows up to then are on disk, summary.json says interrupted."""
+    def units(sc, fp):
+        u = fake_units(sc)
+        step = u["chassis"].step
+
+        def interrupting(t, h):
+            if t + h > 0.2505:
+                raise KeyboardInterrupt
+            step(t, h)
+
+        u["chassis"].step = interrupting
+        return u
+
+    monkeypatch.setattr(cosim.run, "build_units", units)
+    p = write(tmp_path, f"master: {{end_time_s: 1.0}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n")
+    code, _, err = run_cli(["run", str(p), "--out", str(tmp_path / "o"), "--no-progress", "--no-plots"], capsys)
+    assert code == 130 and "interrupted" in err
+    import pandas as pd
+
+    assert len(pd.read_parquet(tmp_path / "o" / "timeseries.parquet")) == 251
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["status"] == "interrupted"
