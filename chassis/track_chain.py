@@ -304,17 +304,7 @@ class ChainImpl:
                                   angularDamping=0.0, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
                                   physicsClientId=cid)
             self.segments.append((sb, m))
-        # close the chain between segments: two point-to-point constraints = a hinge about y
-        self.links: list[int] = []
-        half = 0.5 * pitch
-        for k in range(nseg):
-            sa, ma = self.segments[k]
-            sb, _ = self.segments[(k + 1) % nseg]
-            for y in (-0.1, 0.1):
-                c = pb.createConstraint(sa, ma - 2 if ma >= 2 else -1, sb, -1, pb.JOINT_POINT2POINT, [0, 0, 0], [half, y, 0.0],
-                                        [-half, y, 0.0], physicsClientId=cid)
-                pb.changeConstraint(c, maxForce=p.chain_link_max_force_n, physicsClientId=cid)
-                self.links.append(c)
+        self._make_links()
         ch._read_joints = list(range(JOINT_SPROCKET + 1))
         self._ctrl = [JOINT_PITCH] + list(range(JOINT_WHEEL0, JOINT_IDLER + 1))
         self._torque = pb.TORQUE_CONTROL
@@ -370,6 +360,22 @@ class ChainImpl:
         for g in self.ground_parts:
             pb.setCollisionFilterGroupMask(g, -1, _GROUND, _SHOE, physicsClientId=cid)
             pb.changeDynamics(g, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=cid)
+
+    def _make_links(self) -> None:
+        """Close the chain between segments: two point-to-point constraints = a hinge about y."""
+        cid = self.cid
+        p = self.ch.params
+        half = 0.5 * p.sprocket_pitch_m
+        nseg = len(self.segments)
+        self.links: list[int] = []
+        for k in range(nseg):
+            sa, ma = self.segments[k]
+            sb, _ = self.segments[(k + 1) % nseg]
+            for y in (-0.1, 0.1):
+                c = pb.createConstraint(sa, ma - 2 if ma >= 2 else -1, sb, -1, pb.JOINT_POINT2POINT, [0, 0, 0],
+                                        [half, y, 0.0], [-half, y, 0.0], physicsClientId=cid)
+                pb.changeConstraint(c, maxForce=p.chain_link_max_force_n, physicsClientId=cid)
+                self.links.append(c)
 
     def _read_all(self) -> None:
         js = pb.getJointStates(self.ch._body, self.ch._read_joints, physicsClientId=self.cid)
