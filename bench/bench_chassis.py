@@ -103,34 +103,40 @@ def ef_of(signals: np.ndarray, h: float, mean_over: int) -> dict[str, float]:
     return evaluation_function(s[win, 0], s[win, 1] - z_eq, s[win, 2], s[win, 3] - th_eq)
 
 
-def interface_cost(track: str, n: int = 20000) -> dict[str, float]:
-    """Per-step cost (us) of reading six suspension joint states and applying six forces."""
+def interface_cost(track: str, n: int = 20000, repeats: int = 3) -> dict[str, float]:
+    """Per-step cost (us, median of `repeats`, CPU time of this process) of reading six
+    suspension joint states and applying six forces: raw PyBullet calls, the same through
+    the chassis API (12 get_value + 6 set_value + the spring-damper arithmetic), and a
+    whole do_step of one physics step for comparison."""
     ch = TrackedChassis(road=Road(kind="flat"), track=track)
     body, cid = ch._body, ch._cid
     joints = list(range(3, 9))
     forces = [-f for f in ch.static_cylinder_forces()]
-    t0 = time.perf_counter()
-    for _ in range(n):
-        pb.getJointStates(body, joints, physicsClientId=cid)
-        pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
-    raw = (time.perf_counter() - t0) / n * 1e6
     xs = [f"cylinder[{i}].displacement" for i in range(1, 7)]
     vs = [f"cylinder[{i}].velocity" for i in range(1, 7)]
     fs = [f"cylinder[{i}].force" for i in range(1, 7)]
     f0 = ch.static_cylinder_forces()
     get, put = ch.get_value, ch.set_value
-    t0 = time.perf_counter()
-    for _ in range(n):
-        for i in range(6):
-            put(fs[i], f0[i] + K_N_PER_M * get(xs[i]) + C_NS_PER_M * get(vs[i]))
-    api = (time.perf_counter() - t0) / n * 1e6
-    t0 = time.perf_counter()
-    m = n // 10 if track == "chain" else n
-    for s in range(m):
-        ch.do_step(s * 0.001, 0.001)
-    step = (time.perf_counter() - t0) / m * 1e6
+    raw, api, step = [], [], []
+    m = n // 20 if track == "chain" else n // 2
+    for _ in range(repeats):
+        t0 = time.process_time()
+        for _ in range(n):
+            pb.getJointStates(body, joints, physicsClientId=cid)
+            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+        raw.append((time.process_time() - t0) / n * 1e6)
+        t0 = time.process_time()
+        for _ in range(n):
+            for i in range(6):
+                put(fs[i], f0[i] + K_N_PER_M * get(xs[i]) + C_NS_PER_M * get(vs[i]))
+        api.append((time.process_time() - t0) / n * 1e6)
+        t0 = time.process_time()
+        for s in range(m):
+            ch.do_step(s * 0.001, 0.001)
+        step.append((time.process_time() - t0) / m * 1e6)
     ch.close()
-    return {"raw_pybullet_read6_apply6_us": raw, "api_12_get_6_set_plus_spring_us": api, "do_step_us": step}
+    return {"raw_pybullet_read6_apply6_us": statistics.median(raw),
+            "api_12_get_6_set_plus_spring_us": statistics.median(api), "do_step_us": statistics.median(step)}
 
 
 def main(argv: list[str] | None = None) -> int:
