@@ -3,7 +3,8 @@
 Writes a synthetic data set (cosim.diagnose.synthetic, hidden effect chosen by --seed),
 runs the whole diagnosis --repeat times (pinned to one CPU, BLAS/numba single-threaded;
 numba's on-disk cache is warmed by a first untimed call on a tiny data set) and prints
-JSON: median wall time, model-run count (one model run = one simulation of every run of
+JSON: median wall and CPU time (CPU time is what a shared, loaded machine cannot
+inflate), model-run count (one model run = one simulation of every run of
 the data set), the cause found, the hidden truth, and whether the 120 s target is met.
 Optionally also times the measured data set (--dataset).
 """
@@ -29,8 +30,10 @@ def _time_once(path):
     from cosim.diagnose.engine import diagnose
 
     t0 = time.perf_counter()
+    c0 = time.process_time()
     ds = load_dataset(path)
     r = diagnose(ds)
+    r.cpu_time_s = time.process_time() - c0
     return time.perf_counter() - t0, r
 
 
@@ -54,10 +57,11 @@ def main(argv=None) -> int:
         _time_once(warm)  # numba compile / cache load, not timed
         data = Path(tmp) / "bench"
         truth, _ = write_dataset(data, seed=args.seed)
-        times, res = [], None
+        times, cpus, res = [], [], None
         for _ in range(args.repeat):
             dt, res = _time_once(data)
             times.append(dt)
+            cpus.append(res.cpu_time_s)
     out = {
         "benchmark": "diagnose",
         "dataset": "synthetic 5 runs x 12 s x 1 kHz",
@@ -66,6 +70,7 @@ def main(argv=None) -> int:
         "cause_found": res.cause,
         "wall_time_s_median": statistics.median(times),
         "wall_times_s": times,
+        "cpu_time_s_median": statistics.median(cpus),
         "model_runs": res.model_runs,
         "run_simulations": res.runs_simulated,
         "paper_ga_model_runs": 40000,
@@ -76,7 +81,8 @@ def main(argv=None) -> int:
     }
     if args.dataset:
         dt, r = _time_once(args.dataset)
-        out["measured_dataset"] = {"path": args.dataset, "wall_time_s": dt, "model_runs": r.model_runs, "cause_found": r.cause}
+        out["measured_dataset"] = {"path": args.dataset, "wall_time_s": dt, "cpu_time_s": r.cpu_time_s,
+                                   "model_runs": r.model_runs, "cause_found": r.cause}
     print(json.dumps(out, indent=2))
     return 0
 

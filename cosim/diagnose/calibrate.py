@@ -219,8 +219,9 @@ def _intervals(problem, res, r, segments, n_total):
     values, intervals, ident = {}, {}, {}
     for i, n in enumerate(problem.names):
         val = _from_u(n, res.x[i])
-        a = _from_u(n, res.x[i] - 1.96 * sd[i])
-        b = _from_u(n, res.x[i] + 1.96 * sd[i])
+        # clipped to the admissible range: an interval spanning it says "not identified"
+        a = _from_u(n, max(res.x[i] - 1.96 * sd[i], lo[i]))
+        b = _from_u(n, min(res.x[i] + 1.96 * sd[i], hi[i]))
         values[n] = val
         intervals[n] = [min(a, b), max(a, b)]
         at_bound = res.x[i] <= lo[i] + 1e-6 or res.x[i] >= hi[i] - 1e-6

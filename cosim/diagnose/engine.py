@@ -138,7 +138,6 @@ def diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nf
     noise = (exp.sensor_noise_std.force_n, exp.sensor_noise_std.pressure_pa)
     n_runs = len(runs)
 
-    total_sims = 0
     problems = {}
 
     def make(ext):

@@ -153,7 +153,7 @@ def evidence_figure(r, path, sims=None):
     if key == "extended":
         ax[1].plot(run.t, (meas - sims["extended"][j][c]) * scale, lw=0.6, color="C0", label="extended residual")
     ax[1].set_xlabel("time (s)")
-    ax[1].set_ylabel("measured - model")
+    ax[1].set_ylabel("measured - model (" + ("N" if c == 0 else "bar") + ")")
     ax[1].legend(fontsize=7)
     ax[1].set_title(f"cause: {r.cause}", fontsize=9)
     fig.tight_layout()

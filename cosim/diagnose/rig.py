@@ -305,7 +305,7 @@ def _simulate(x, v, a, h, th, fl, mass0, out_f, out_p1, out_p2):
     mass = mass0
     cm = th[P_CM] if fl[3] != 0 else 0.0
     f_ref = (th[P_P0] - th[P_ATM]) * th[P_A1]
-    vg = th[P_V0] - th[P_A1] * (x[0] - cm * 0.0)
+    vg = max(th[P_V0] - th[P_A1] * x[0], 0.02 * th[P_V0])
     phi0, _ = _mixture_phi(th[P_TANK], th[P_TANK], th[P_K], th[P_ALPHA])
     s = (th[P_V2] / phi0, th[P_V2])
     y_m = 0.0
