@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "cosim.commands.schema",
     "cosim.commands.sweep",
     "cosim.commands.compare",
+    "cosim.commands.export_ssp",
 ]
 
 

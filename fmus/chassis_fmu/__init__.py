@@ -1,0 +1,4 @@
+"""The PyBullet tracked chassis exported as an FMI 2.0 co-simulation FMU (pythonfmu)."""
+from fmus.chassis_fmu.build import CHASSIS_FMU_NAME, build_chassis_fmu
+
+__all__ = ["build_chassis_fmu", "CHASSIS_FMU_NAME"]

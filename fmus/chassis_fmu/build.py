@@ -1,0 +1,118 @@
+"""Build the chassis FMU (FMI 2.0 co-simulation, pythonfmu) for one chassis configuration.
+
+``build_chassis_fmu(out_dir, params=..., road=..., track=...)`` writes
+out_dir/chassis.fmu: the slave fmus/chassis_fmu/chassis_slave.py (staged under a
+content-hashed module name, FMUs in one process share sys.modules) and
+``chassis_config.json`` (parameters incl. speed, road, track, and the variables of
+chassis.TrackedChassis with the chassis' initial input values as start values). The model
+description is completed with units, UnitDefinitions and a ModelStructure listing every
+output. Signs and units: the chassis API's (docs/architecture.md), SI.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
+
+from cosim.errors import FMUError
+from cosim.fmu_units import DIM_NAMES, KNOWN_UNITS
+
+__all__ = ["build_chassis_fmu", "CHASSIS_FMU_NAME", "chassis_config"]
+
+CHASSIS_FMU_NAME = "chassis"
+_SLAVE = Path(__file__).resolve().parent / "chassis_slave.py"
+
+
+def chassis_config(*, params: Any, road: Any, track: str) -> dict[str, Any]:
+    """The JSON the slave builds its TrackedChassis from (and its variables, read from one)."""
+    from chassis import TrackedChassis
+
+    ch = TrackedChassis(params=params, road=road, track=track)
+    try:
+        variables = [{"name": v.name, "causality": v.causality, "unit": v.unit, "description": v.description,
+                      "start": float(ch.get_value(v.name)) if v.causality == "input" else None}
+                     for v in ch.variables()]
+    finally:
+        ch.close()
+    return {"model_identifier": CHASSIS_FMU_NAME, "params": params.model_dump(mode="json"),
+            "road": road.model_dump(mode="json"), "track": track, "variables": variables}
+
+
+def build_chassis_fmu(out_dir: str | Path, *, params: Any, road: Any, track: str = "band") -> Path:
+    """Build out_dir/chassis.fmu for chassis.ChassisParameters params, chassis.Road road and track."""
+    from pythonfmu.builder import FmuBuilder  # build-time only dependency
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    dest = out_dir / f"{CHASSIS_FMU_NAME}.fmu"
+    config = chassis_config(params=params, road=road, track=track)
+    h = hashlib.sha256(_SLAVE.read_bytes())
+    h.update(json.dumps(config, sort_keys=True).encode())
+    digest = h.hexdigest()[:12]
+    with tempfile.TemporaryDirectory(prefix="chassis_fmu_build_") as tmp:
+        stage = Path(tmp)
+        script = stage / f"chassis_slave_{digest}.py"
+        shutil.copy2(_SLAVE, script)
+        (stage / "chassis_config.json").write_text(json.dumps(config, indent=1))
+        out = stage / "out"
+        try:
+            built = FmuBuilder.build_FMU(script, dest=out, project_files=[stage / "chassis_config.json"],
+                                         canGetAndSetFMUstate=True, canSerializeFMUstate=False,
+                                         canHandleVariableCommunicationStepSize=True, needsExecutionTool=False)
+        except Exception as exc:  # pythonfmu raises bare exceptions; give them a location
+            raise FMUError(f"building {dest} failed: {exc}", path=str(dest)) from exc
+        finally:
+            # pythonfmu leaves the slave in sys.modules and its folder on sys.path: a later
+            # instantiation in this process would pick up the stale module (segfault seen)
+            sys.modules.pop(script.stem, None)
+            while str(stage) in sys.path:
+                sys.path.remove(str(stage))
+        _complete(built, dest, config)
+    return dest
+
+
+def _complete(src: Path, dest: Path, config: dict[str, Any]) -> None:
+    """Copy the FMU with units, UnitDefinitions and a full ModelStructure in its description."""
+    units = {v["name"]: v["unit"] for v in config["variables"]}
+    with zipfile.ZipFile(src) as zin:
+        root = ET.fromstring(zin.read("modelDescription.xml"))
+        variables = root.find("ModelVariables")
+        outputs = []
+        for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+            real = sv.find("Real")
+            if real is not None and sv.get("name") in units:
+                real.set("unit", units[sv.get("name")])
+            if sv.get("causality") == "output":
+                outputs.append(i)
+        defs = ET.Element("UnitDefinitions")
+        for u in sorted(set(units.values())):
+            dim, factor, _ = KNOWN_UNITS[u]
+            ET.SubElement(ET.SubElement(defs, "Unit", name=u), "BaseUnit",
+                          {n: str(e) for n, e in zip(DIM_NAMES, dim) if e})
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, defs)
+        old = root.find("ModelStructure")
+        if old is not None:
+            root.remove(old)
+        ms = ET.SubElement(root, "ModelStructure")
+        out_el = ET.SubElement(ms, "Outputs")
+        init_el = ET.SubElement(ms, "InitialUnknowns")
+        for i in outputs:
+            # positions, velocities and accelerations follow from the state: no direct feedthrough
+            ET.SubElement(out_el, "Unknown", index=str(i), dependencies="")
+            ET.SubElement(init_el, "Unknown", index=str(i))
+        xml = minidom.parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+        tmp = dest.with_suffix(".fmu.part")
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                if item.filename == "modelDescription.xml":
+                    zout.writestr("modelDescription.xml", xml)
+                elif not item.filename.endswith(".pyc"):
+                    zout.writestr(item, zin.read(item.filename))
+    tmp.replace(dest)

@@ -1,0 +1,149 @@
+"""`cosim export-ssp`: the scenario's system as SSP, run by another master (ecospy, the ecos C++
+engine, in its own process) against `cosim run` (run_scenario) on the same scenario.
+
+References: the FMUs' own model descriptions (every SSD connector exists there with the
+causality its connection needs) and our master's run, which the ecos run must reproduce:
+the chassis trajectory row by row and the forces the chassis received. ecos reports an
+input after its transfer at t_k (the value for the step k -> k+1); our recorder reports
+the value used over the step that ended at t_k: so ecos row k is our row k + 1.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import pytest
+import yaml
+
+VENDOR = Path(__file__).resolve().parents[1] / "vendor"
+sys.path.insert(0, str(VENDOR))
+from vendor_fmus import VENDOR_MAPPING, build_vendor_strut  # noqa: E402
+
+from cosim.cli import main  # noqa: E402
+from cosim.errors import BadInput, ScenarioError  # noqa: E402
+from cosim.scenario import load_scenario  # noqa: E402
+from cosim.ssp import SSC_NS, SSD_NS, export_ssp  # noqa: E402
+
+N = 300
+CHASSIS_OUT = ["hull.z", "hull.pitch", "hull.vz", "tension.displacement"] + [f"cylinder[{i}].displacement" for i in range(1, 7)]
+CHASSIS_IN = [f"cylinder[{i}].force" for i in range(1, 7)] + ["tension.force"]
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    from fmus.build import build_fmu
+
+    d = tmp_path_factory.mktemp("ssp_fmus")
+    return {"hydro": build_fmu(d / "hp"), "vendor": build_vendor_strut(d)}
+
+
+def write_scenario(path: Path, fmu: Path, *, mapping=None, events=None, end=N * 1e-3) -> Path:
+    data = {"name": path.stem, "units": {"hydraulics": {"path": str(fmu)}},
+            "master": {"algorithm": "jacobi", "macro_step_s": 1e-3, "end_time_s": end}, "road": {"type": "trapezoid"},
+            "outputs": {"variables": ["chassis.hull.z"]}}
+    if mapping:
+        data["units"]["hydraulics"]["mapping"] = mapping
+    if events:
+        data["events"] = events
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def run_ecos(ssp: Path, names: list[str]) -> list[list[float]]:
+    proc = subprocess.run([sys.executable, str(VENDOR / "ecospy_ssp_run.py"), str(ssp), "0.001", str(N), "-", *names],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    d = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert d["time"][-1] == pytest.approx(N * 1e-3, rel=1e-9)
+    return d["rows"]
+
+
+def run_ours(yaml_path: Path) -> dict[str, list[float]]:
+    from cosim.run import run_scenario
+
+    cols = ["time"] + [f"chassis.{n}" for n in CHASSIS_OUT + CHASSIS_IN]
+    r = run_scenario(load_scenario(yaml_path), None, plots=False, keep_series=cols)
+    assert r.ok, r.message
+    return r.series
+
+
+def compare(ecos: list[list[float]], ours: dict[str, list[float]], *, force_tol: float) -> None:
+    names = CHASSIS_OUT + CHASSIS_IN
+    moved = max(abs(v) for v in ours["chassis.hull.z"])
+    assert moved > 1e-3  # the hull settles on its suspension: a real trajectory, not a rest state
+    for j, n in enumerate(names):
+        col = ours[f"chassis.{n}"]
+        if n in CHASSIS_OUT:
+            err = max(abs(ecos[k][j] - col[k]) for k in range(N + 1))
+            assert err <= 1e-12 * max(1.0, max(abs(v) for v in col)), (n, err)
+        else:
+            err = max(abs(ecos[k][j] - col[k + 1]) for k in range(N))
+            assert err <= force_tol, (n, err)
+
+
+def test_exported_pair_under_ecos_reproduces_cosim_run(fmus, tmp_path, capsys):
+    """Our hydropneumatic FMU + the chassis FMU, exported by the CLI and run by ecos for 0.3 s:
+    the chassis trajectory and the cylinder/tension forces equal `cosim run`'s."""
+    sc = write_scenario(tmp_path / "pair.yaml", fmus["hydro"])
+    out = tmp_path / "pair.ssp"
+    assert main(["export-ssp", str(sc), "--out", str(out)]) == 0
+    assert "communication step of 0.001 s" in capsys.readouterr().out
+    ecos = run_ecos(out, [f"chassis::{n}" for n in CHASSIS_OUT + CHASSIS_IN])
+    compare(ecos, run_ours(sc), force_tol=0.0)
+
+
+def test_vendor_mapping_becomes_linear_transformations(fmus, tmp_path):
+    """A swapped scenario (the plain-C vendor strut, mm/kN, extension positive) exports at the vendor's
+    names with composed factors (chassis m -> vendor mm, extension positive: -1000; vendor kN
+    tension-positive -> chassis N: -1000); ecos applies them and reproduces `cosim run`."""
+    sc = write_scenario(tmp_path / "vendor.yaml", fmus["vendor"], mapping=VENDOR_MAPPING)
+    done = export_ssp(load_scenario(sc), tmp_path / "vendor.ssp")
+    by_pair = {(s, t): (f, o) for s, t, f, o in done.connections}
+    assert by_pair[("chassis.cylinder[2].displacement", "hydraulics.strut_2.stroke")] == (-1000.0, 0.0)
+    assert by_pair[("hydraulics.strut_2.force", "chassis.cylinder[2].force")] == (-1000.0, 0.0)
+    root = ET.fromstring(zipfile.ZipFile(done.path).read("SystemStructure.ssd"))
+    lt = root.findall(f".//{{{SSD_NS}}}Connection/{{{SSC_NS}}}LinearTransformation")
+    assert len(lt) == 21 and {float(e.get("factor")) for e in lt} == {-1000.0}
+    ecos = run_ecos(done.path, [f"chassis::{n}" for n in CHASSIS_OUT + CHASSIS_IN])
+    # kN * -1000 in ecos against N from the mapped unit: equal up to rounding of the product
+    compare(ecos, run_ours(sc), force_tol=1e-9)
+
+
+def test_ssd_connectors_exist_in_the_fmus_with_their_causality(fmus, tmp_path):
+    """Every connection's ends are variables of the archived FMUs (their own model descriptions),
+    start -> output, end -> input; start values as parameter sets; experiment span."""
+    from fmpy import read_model_description
+
+    sc = write_scenario(tmp_path / "s.yaml", fmus["hydro"], events=[{"time_s": 0.0, "mode": "road"}])
+    done = export_ssp(load_scenario(sc), tmp_path / "s.ssp")
+    z = zipfile.ZipFile(done.path)
+    assert sorted(z.namelist()) == ["SystemStructure.ssd", "resources/chassis.fmu", "resources/hydraulics.fmu",
+                                    "resources/hydraulics.ssv"]
+    mds = {}
+    for unit in ("hydraulics", "chassis"):
+        z.extract(f"resources/{unit}.fmu", tmp_path)
+        mds[unit] = {v.name: v.causality for v in read_model_description(str(tmp_path / "resources" / f"{unit}.fmu")).modelVariables}
+    root = ET.fromstring(z.read("SystemStructure.ssd"))
+    conns = root.findall(f".//{{{SSD_NS}}}Connection")
+    assert len(conns) == 21
+    for c in conns:
+        assert mds[c.get("startElement")][c.get("startConnector")] == "output"
+        assert mds[c.get("endElement")][c.get("endConnector")] == "input"
+    exp = root.find(f"{{{SSD_NS}}}DefaultExperiment")
+    assert float(exp.get("stopTime")) == pytest.approx(N * 1e-3)
+    ssv = z.read("resources/hydraulics.ssv").decode()
+    assert 'name="valve_b.command"' in ssv and 'name="cylinder[1].displacement"' in ssv
+
+
+def test_what_ssp_cannot_carry_is_refused(fmus, tmp_path):
+    """A valve event mid-run has no SSP form: a located error; a non-.ssp output name is bad input."""
+    sc = write_scenario(tmp_path / "ev.yaml", fmus["hydro"], events=[{"time_s": 0.1, "mode": "lift"}])
+    with pytest.raises(ScenarioError, match=r"events\[0\].time_s.*no schedule"):
+        export_ssp(load_scenario(sc), tmp_path / "ev.ssp")
+    with pytest.raises(BadInput, match=r"\.ssp"):
+        export_ssp(load_scenario(write_scenario(tmp_path / "ok.yaml", fmus["hydro"])), tmp_path / "x.zip")
+    assert main(["export-ssp", str(tmp_path / "missing.yaml")]) == 2
