@@ -16,6 +16,8 @@ equilibrium: mean hull z and pitch over t = 1 s .. 2 s (the chain settles lower 
 start: its tension pulls the hull down). Accelerations are the chassis' measured ones
 (velocity change per step); EF is given for 1 ms samples and for 10 ms means (a 10 ms
 communication step), since the chain's shoe contacts put 1 ms spikes into the accelerations.
+The band is deterministic (one EF); the chain's contacts are chaotic, so its EF is given
+per run and as the median.
 
 Usage: .venv/bin/python bench/bench_chassis.py [--runs-band 5] [--runs-chain 3] [--quick]
 """
@@ -151,8 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     load0 = os.getloadavg()[0]
     out: dict = {"case": "trapezoid 176 mm, 1 km/h, 1 ms physics step, spring-damper via the chassis API",
                  "t_end_s": t_end, "cpu_count": os.cpu_count()}
-    band = [traverse("band", t_end=t_end, record=(i == 0)) for i in range(rb)]
-    chain = [traverse("chain", t_end=t_end, record=(i == 0)) for i in range(rc)]
+    band = [traverse("band", t_end=t_end, record=(i == 0)) for i in range(rb)]  # deterministic
+    chain = [traverse("chain", t_end=t_end, record=True) for i in range(rc)]  # chaotic: EF per run
     for name, runs, target in (("band", band, 20.0), ("chain", chain, 1.0)):
         rtf = [r["sim_s"] / r["wall_s"] for r in runs]
         rtf_cpu = [r["sim_s"] / r["cpu_s"] for r in runs]
@@ -164,8 +166,10 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quick:
         for label, mean_over in (("ef_1ms", 1), ("ef_10ms_means", 10)):
             eb = ef_of(band[0]["signals"], band[0]["h"], mean_over)
-            ec = ef_of(chain[0]["signals"], chain[0]["h"], mean_over)
-            out[label] = {"band": eb, "chain": ec, "EF_chain_minus_band": ec["EF"] - eb["EF"],
+            ecs = [ef_of(r["signals"], r["h"], mean_over) for r in chain]
+            ec = {k: statistics.median(e[k] for e in ecs) for k in ecs[0]}
+            out[label] = {"band": eb, "chain_median": ec, "chain_EF_runs": [e["EF"] for e in ecs],
+                          "EF_chain_minus_band": ec["EF"] - eb["EF"],
                           "EF_ratio_chain_over_band": ec["EF"] / eb["EF"]}
     if not args.quick:
         for name, runs in (("band", band), ("chain", chain)):
