@@ -49,13 +49,14 @@ DEFAULT_PARAMETERS = {
 }
 
 
-def _timed(fn) -> float:
+def _timed(fn) -> tuple[float, float]:
+    """(wall s, process CPU s) of fn()."""
     gc.collect()
     gc.disable()
     try:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, time.process_time() - c0
     finally:
         gc.enable()
 
@@ -71,7 +72,7 @@ def _marginal(make_master, steps: int, h: float) -> float:
         gc.enable()
     if not r.ok:
         raise RuntimeError(f"benchmark run failed: {r.message}")
-    return r.loop_time_s
+    return r.loop_time_s, r.loop_cpu_s
 
 
 def bench_scripted(steps: int, h: float) -> dict:
@@ -298,15 +299,20 @@ def compare_results(paths, connections, parameters, steps: int, h: float, compar
     }
 
 
-def _medians(tasks: dict, rounds: int, steps: int) -> dict:
-    samples: dict[str, list[float]] = {k: [] for k in tasks}
+def _medians(tasks: dict, rounds: int, steps: int):
+    """Per task: median wall, min wall, median CPU (us per step) and the raw wall samples."""
+    wall: dict[str, list[float]] = {k: [] for k in tasks}
+    cpu: dict[str, list[float]] = {k: [] for k in tasks}
     for _ in range(rounds):
         for k, fn in tasks.items():
-            samples[k].append(fn() / steps * 1e6)
+            w, c = fn()
+            wall[k].append(w / steps * 1e6)
+            cpu[k].append(c / steps * 1e6)
     return (
-        {k: statistics.median(v) for k, v in samples.items()},
-        {k: min(v) for k, v in samples.items()},
-        {k: [round(x, 3) for x in v] for k, v in samples.items()},
+        {k: statistics.median(v) for k, v in wall.items()},
+        {k: min(v) for k, v in wall.items()},
+        {k: statistics.median(v) for k, v in cpu.items()},
+        {k: [round(x, 3) for x in v] for k, v in wall.items()},
     )
 
 
@@ -346,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     eco_ok, eco_why = ecospy_available()
     if eco_ok:
         tasks.update(bench_ecospy(paths, connections, parameters, steps, h))
-    med, best, raw = _medians(tasks, rounds, steps)
+    med, best, cpu, raw = _medians(tasks, rounds, steps)
 
     sc_over = med["scripted.master"] - med["scripted.units_step"]
     sc_book = sc_over - med["scripted.exchange"]
@@ -354,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
     book = fmu_over - med["fmu.exchange"]
     per_fmu_step = med["fmu.do_step"] / 2
     out = {
-        "what": "master cost per macro step, us (median wall time of interleaved rounds)",
+        "what": "master cost per macro step, us (median wall time of interleaved rounds; 'cpu': median process CPU time)",
         "steps": steps,
         "rounds": rounds,
         "macro_step_s": h,
@@ -380,14 +386,23 @@ def main(argv: list[str] | None = None) -> int:
             "bookkeeping_over_do_step_both": book / med["fmu.do_step"],
             "bookkeeping_over_reference_fmu_step_17us": book / 17.0,
         },
-        "min_us": best,
-        "raw_us": raw,
+        "min_wall_us": best,
+        "median_cpu_us": cpu,
+        "cpu": {
+            "fmu_master_us": cpu["fmu.master"],
+            "fmu_do_step_us_both": cpu["fmu.do_step"],
+            "fmu_exchange_us": cpu["fmu.exchange"],
+            "fmu_bookkeeping_us": cpu["fmu.master"] - cpu["fmu.do_step"] - cpu["fmu.exchange"],
+            "ecospy_us": cpu.get("ecospy"),
+            "ours_over_ecospy": cpu["fmu.master"] / cpu["ecospy"] if "ecospy" in cpu else None,
+        },
+        "raw_wall_us": raw,
     }
     if eco_ok:
         out["ecospy"] = {
             "us_per_step": med["ecospy"],
             "ours_over_ecospy": med["fmu.master"] / med["ecospy"],
-            "min_us_per_step": best["ecospy"],
+            "min_wall_us_per_step": best["ecospy"],
             "ours_over_ecospy_min": best["fmu.master"] / best["ecospy"],
             "results": compare_results(paths, connections, parameters, min(steps, 5000), h, compare=compare),
         }

@@ -64,7 +64,7 @@ class RunResult:
     / ``failed`` (any other error) / ``interrupted`` (Ctrl-C); steps: macro steps done;
     end_time_s: last communication point reached; error: the exception, if any;
     wall_time_s: the whole run (setup, initialisation, steps, observers' finish);
-    loop_time_s: the macro-step loop alone (wall, s).
+    loop_time_s / loop_cpu_s: the macro-step loop alone (wall / process CPU time, s).
     """
 
     status: str
@@ -77,6 +77,7 @@ class RunResult:
     error: BaseException | None = None
     algorithm: dict = field(default_factory=dict)
     loop_time_s: float = 0.0
+    loop_cpu_s: float = 0.0
     extrapolation: str = "constant"
 
     @property
@@ -100,6 +101,7 @@ class RunResult:
             "macro_step_s": self.macro_step_s,
             "wall_time_s": self.wall_time_s,
             "loop_time_s": self.loop_time_s,
+            "loop_cpu_s": self.loop_cpu_s,
             "message": self.message,
             "algorithm": self.algorithm,
             "extrapolation": self.extrapolation,
@@ -655,7 +657,7 @@ class Master:
         wall0 = _time.perf_counter()
         status, message, error = "completed", "", None
         n = 0
-        loop0 = loop1 = None
+        loop0 = loop1 = cpu0 = cpu1 = None
         core: Core | None = None
         units = self.system.units
         started: list[Any] = []
@@ -701,7 +703,7 @@ class Master:
             compile_at = core.order if core.fast_ok else -1
             compile_fast = getattr(self.algorithm, "compile", None)
             ev_inputs, ev_slot, ev_setters = core.ev_inputs, core.ev_slot, core.ev_setters
-            loop0 = _time.perf_counter()
+            loop0, cpu0 = _time.perf_counter(), _time.process_time()
             for n in range(n_total):
                 t = t0 + n * h
                 if n == compile_at and compile_fast is not None:
@@ -721,7 +723,7 @@ class Master:
                     for ob in observers:
                         ob.observe(n + 1, t1, row)
             n = n_total
-            loop1 = _time.perf_counter()
+            loop1, cpu1 = _time.perf_counter(), _time.process_time()
         except UnitError as exc:
             status, message, error = "stopped", str(exc), exc
         except KeyboardInterrupt as exc:
@@ -742,6 +744,7 @@ class Master:
             algorithm=self.algorithm.describe(),
             extrapolation=self.extrapolation,
             loop_time_s=((loop1 or _time.perf_counter()) - loop0) if loop0 is not None else 0.0,
+            loop_cpu_s=((cpu1 or _time.process_time()) - cpu0) if cpu0 is not None else 0.0,
         )
         for ob in self.observers:
             try:

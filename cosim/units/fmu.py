@@ -188,6 +188,7 @@ class FMUUnit(UnitBase):
         self._initialized = False
         self._broken = 0  # 3: an FMI call returned Error, 4: Fatal
         self._raw_fns: dict[str, Any] = {}
+        self._pydll: Any = None
         self._cp = None  # the instance as a c_void_p (raw calls)
         self._do_step = None
 
@@ -255,10 +256,18 @@ class FMUUnit(UnitBase):
 
     def _raw(self, function: str):
         """The C function without ctypes argument conversion (about 1.5 us less per call):
-        callers pass ctypes objects only (c_void_p instance, arrays, c_size_t, c_double)."""
+        callers pass ctypes objects only (c_void_p instance, arrays, c_size_t, c_double).
+
+        For a pythonfmu FMU the function comes from a ctypes.PyDLL handle on the same
+        loaded library (no unload/reload: dlopen of a loaded path returns it): the call
+        keeps the GIL, which the FMU takes again at once anyway (measured: ~0.1 us less
+        CPU per call); any other FMU's calls release the GIL as usual."""
         f = self._raw_fns.get(function)
         if f is None:
-            f = self._fmu.dll[function]  # a new function object: fmpy's keeps its argtypes
+            if self._pydll is None:
+                tool = (self.md.generationTool or "").lower()
+                self._pydll = ctypes.PyDLL(self._fmu.dll._name) if tool.startswith("pythonfmu") else self._fmu.dll
+            f = self._pydll[function]  # a new function object: fmpy's keeps its argtypes
             f.restype = ctypes.c_int
             f.argtypes = None
             self._raw_fns[function] = f
@@ -379,15 +388,15 @@ class FMUUnit(UnitBase):
     def make_stepper(self):
         if self.fmi3:
             return self.step
-        raw, cp, check, c_double = self._do_step, self._cp, self._check, ctypes.c_double
+        raw, cp, check = self._do_step, self._cp, self._check
         unit = self
-        cache = [None, None]  # last h and its c_double: h rarely changes
+        t_obj, h_obj = ctypes.c_double(), ctypes.c_double()  # reused: setting .value is cheaper than a new c_double
 
         def step2(t: float, h: float) -> None:
             unit._t = t
-            if h != cache[0]:
-                cache[0], cache[1] = h, c_double(h)
-            st = raw(cp, c_double(t), cache[1], 1)
+            t_obj.value = t
+            h_obj.value = h
+            st = raw(cp, t_obj, h_obj, 1)
             if st:
                 check("fmi2DoStep", st)
 
