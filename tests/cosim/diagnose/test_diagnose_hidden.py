@@ -18,11 +18,12 @@ from cosim.diagnose.synthetic import HIDDEN_CHOICES, hidden_effect_for_seed, tru
 from cosim.diagnose.rig import EXTENSION_PARAMETERS
 
 
-def _diagnose(tmp_path, seed, duration_s):
+def _diagnose(tmp_path, seed, duration_s, report=False):
     data = tmp_path / "data"
     write_dataset(data, seed=seed, duration_s=duration_s)
     out = tmp_path / "diag.json"
-    assert main(["diagnose", str(data), "--json", str(out), "--quiet"]) == 0
+    extra = ["--report", str(tmp_path / "report")] if report else []
+    assert main(["diagnose", str(data), "--json", str(out), "--quiet", *extra]) == 0
     return json.loads(out.read_text())
 
 
@@ -30,10 +31,17 @@ def _check(d, seed):
     truth = hidden_effect_for_seed(seed)
     assert d["cause"] == truth, (truth, [(c["name"], c["heldout_error"], c["criterion"], c["heldout_z"]) for c in d["candidates"]])
     assert {c["name"] for c in d["candidates"]} == set(HIDDEN_CHOICES) - {"none"}
+    # far fewer model runs than the paper's GA (200 x 200)
+    assert d["model_runs"] < 40000 / 10
     if truth == "none":
-        # the calibrated baseline reaches the sensor noise (normalised error ~ 1)
+        # the calibrated baseline reaches the sensor noise (normalised error ~ 1) ...
         assert d["baseline"]["heldout_error"] < 1.1
         assert d["gain"] == 0.0
+        # ... with the generator's pre-charge, index and friction plateau recovered
+        tp = true_parameters(seed, truth)
+        for name, tol in (("gas_precharge_pressure_pa", 0.002), ("polytropic_index", 0.005),
+                          ("lugre_fs", 0.03), ("lugre_fc", 0.03), ("lugre_vs", 0.05)):
+            assert abs(d["baseline"]["parameters"][name]["value"] / getattr(tp, name) - 1) < tol, name
         return
     assert d["gain"] > 0.0
     assert d["extended"]["heldout_error"] < d["baseline"]["heldout_error"]
@@ -49,7 +57,13 @@ def _check(d, seed):
 # default suite: a no-effect set and two effects (shorter runs keep it quick)
 @pytest.mark.parametrize("seed", [6, 0, 4])
 def test_hidden_effect_found_default(tmp_path, seed):
-    _check(_diagnose(tmp_path, seed, duration_s=8.0), seed)
+    d = _diagnose(tmp_path, seed, duration_s=8.0, report=(seed == 6))
+    _check(d, seed)
+    if seed == 6:
+        md = (tmp_path / "report" / "report.md").read_text()
+        assert "Cause: `none`" in md
+        for png in ("evidence", "force_displacement", "force_velocity", "gas_pressure_volume", "residuals_vs_motion"):
+            assert (tmp_path / "report" / f"{png}.png").stat().st_size > 1000
 
 
 @pytest.mark.slow

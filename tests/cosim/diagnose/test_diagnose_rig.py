@@ -185,3 +185,19 @@ def test_finer_step_agrees():
     ff, _, _, _ = simulate_run(xf, vf, af, 1e-4, p)
     err = np.abs(f - ff[::10])
     assert np.sqrt(np.mean(err**2)) < 2.0  # N, against 4 N of load-cell noise
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.8, 0.98])
+def test_effective_sample_size_of_ar1_noise(rho):
+    """AR(1) noise with lag-1 correlation rho: N_eff = N (1 - rho)/(1 + rho) (theory)."""
+    from cosim.diagnose.calibrate import effective_sample_size
+
+    rng = np.random.default_rng(3)
+    n = 200_000
+    e = rng.normal(size=n)
+    r = np.empty(n)
+    r[0] = e[0]
+    for i in range(1, n):
+        r[i] = rho * r[i - 1] + e[i]
+    expect = n * (1 - rho) / (1 + rho)
+    assert effective_sample_size(r) == pytest.approx(expect, rel=0.1)
