@@ -16,8 +16,9 @@ equilibrium: mean hull z and pitch over t = 1 s .. 2 s (the chain settles lower 
 start: its tension pulls the hull down). Accelerations are the chassis' measured ones
 (velocity change per step); EF is given for 1 ms samples and for 10 ms means (a 10 ms
 communication step), since the chain's shoe contacts put 1 ms spikes into the accelerations.
-The band is deterministic (one EF); the chain's contacts are chaotic, so its EF is given
-per run and as the median.
+Both are deterministic for one setup (fresh runs give identical EF); the chain's EF is
+still listed per run, and it is sensitive to small model changes (its shoe contacts are
+chaotic: 1 ms EF 70..96 across the chain variants tried while building it).
 
 Usage: .venv/bin/python bench/bench_chassis.py [--runs-band 5] [--runs-chain 3] [--quick]
 """
@@ -154,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     out: dict = {"case": "trapezoid 176 mm, 1 km/h, 1 ms physics step, spring-damper via the chassis API",
                  "t_end_s": t_end, "cpu_count": os.cpu_count()}
     band = [traverse("band", t_end=t_end, record=(i == 0)) for i in range(rb)]  # deterministic
-    chain = [traverse("chain", t_end=t_end, record=True) for i in range(rc)]  # chaotic: EF per run
+    chain = [traverse("chain", t_end=t_end, record=True) for i in range(rc)]
     for name, runs, target in (("band", band, 20.0), ("chain", chain, 1.0)):
         rtf = [r["sim_s"] / r["wall_s"] for r in runs]
         rtf_cpu = [r["sim_s"] / r["cpu_s"] for r in runs]
