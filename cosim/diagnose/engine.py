@@ -154,6 +154,7 @@ def diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nf
         starts.append(nominal.model_copy(update={"lugre_fs": nominal.lugre_fs * s, "lugre_fc": nominal.lugre_fc * s,
                                                  "lugre_sigma1": nominal.lugre_sigma1 * s}))
     base_fit = fit(pb, starts=starts, use=list(range(n_runs)), max_nfev=fit_nfev, explore_nfev=explore_nfev)
+    calib_runs = pb.n_sims
     say(f"baseline calibrated: cost {base_fit.cost:.4g}, {pb.n_sims} model runs")
     base_res = pb.residuals_per_run(base_fit.u, full=True)
     base_ho = _cross_validate(pb, base_fit, n_runs, cv_iterations) if n_runs > 1 else base_res
@@ -196,6 +197,6 @@ def diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nf
         dataset=dataset, nominal=nominal, nominal_residuals=nominal_res, baseline_fit=base_fit,
         baseline_residuals=base_res, baseline_heldout=base_ho, baseline_heldout_channels=base_ms_ho,
         baseline_heldout_error=base_err, candidates=cands, chosen=chosen,
-        cause=chosen["name"] if chosen else "none", model_runs=total_sims,
+        cause=chosen["name"] if chosen else "none", model_runs=total_sims, calibration_model_runs=calib_runs,
         runs_simulated=total_sims * n_runs, wall_time_s=time.perf_counter() - t0, noise=noise,
     )

@@ -56,6 +56,7 @@ def as_json(r) -> dict:
             "parameters": _params(base),
             "unidentifiable": [n for n in base.names if not base.identifiable[n]],
             "n_eff": _num(base.n_eff), "n_samples": base.n,
+            "calibration_model_runs": r.calibration_model_runs,
         },
         "candidates": [],
         "model_runs": r.model_runs,
@@ -225,8 +226,13 @@ def write_report(r, folder) -> Path:
              f"**Cause: `{r.cause}`**; held-out gain {d['gain']:.1%} "
              f"(error normalised by sensor noise: baseline {d['baseline']['heldout_error']:.3g}, "
              f"extended {d['extended']['heldout_error']:.3g}).", "",
-             f"Model runs (one simulation of all {nr} runs each): {r.model_runs} "
-             f"(the paper's GA: 40,000); wall time {r.wall_time_s:.1f} s.", "",
+             f"Model runs (one simulation of all {nr} runs each): {r.model_runs} in all, "
+             f"{r.calibration_model_runs} for the baseline calibration (the paper's GA: 40,000); "
+             f"wall time {r.wall_time_s:.1f} s.", "",
+             "Intervals: 95 %, from the Jacobian at the optimum, inflated by N/N_eff of the "
+             "residuals. They count the output sensors' noise only: the noise of the measured "
+             "displacement/velocity that drive the model and the 1 kHz step bias estimates "
+             "beyond them (on synthetic data: sigma1 by up to ~4x, the others by < 0.5 %).", "",
              "## Residual statistics per run (measured - model, RMS and mean)", "",
              "| run | channel | nominal RMS | nominal mean | calibrated RMS | calibrated mean | extended RMS |",
              "|---|---|---|---|---|---|---|"]
