@@ -108,7 +108,10 @@ def run(args: argparse.Namespace) -> int:
             (Path(out) / "provenance.txt").write_text(prov + "\n")
     outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
                         workers=args.workers, resume=args.resume, progress=not args.no_progress)
-    plot_sweep(out, spec.swept_paths())
+    try:
+        plot_sweep(out, spec.swept_paths())
+    except Exception as exc:  # noqa: BLE001 - a plot must not turn finished results into a failure
+        print(f"cosim sweep: plots not written: {type(exc).__name__}: {exc}", file=sys.stderr)
     if outcome.skipped:
         print(f"cosim sweep: {len(outcome.skipped)} case(s) already done, skipped", file=sys.stderr)
     failed = outcome.failed

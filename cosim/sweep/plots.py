@@ -1,4 +1,4 @@
-"""Plots of a sweep's results: each metric against the first swept parameter.
+"""Plots of a sweep's results: each metric against the first numeric swept parameter.
 
 One line per base scenario (and per combination of the other swept parameters);
 parameter values on the x axis in the scenario's units (SI; metres are shown in mm
@@ -22,7 +22,10 @@ def _axis(path: str) -> tuple[str, float]:
 
 
 def plot_sweep(out_dir: str | Path, swept_paths: list[str]) -> list[Path]:
-    """Write ``out_dir/plots/<metric>.png`` from ``out_dir/sweep.csv``; return the files."""
+    """Write ``out_dir/plots/<metric>.png`` from ``out_dir/sweep.csv``; return the files.
+
+    x axis: the first swept path with numeric values (else the first, as categories).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -34,8 +37,10 @@ def plot_sweep(out_dir: str | Path, swept_paths: list[str]) -> list[Path]:
     df = df[df["status"] == "ok"]
     if df.empty or not swept_paths:
         return []
-    x, others = swept_paths[0], swept_paths[1:]
-    label, scale = _axis(x)
+    numeric = [p for p in swept_paths if pd.api.types.is_numeric_dtype(df[p])]
+    x = numeric[0] if numeric else swept_paths[0]
+    others = [p for p in swept_paths if p != x]
+    label, scale = _axis(x) if numeric else (x.split(".")[-1], 1.0)
     folder = out_dir / "plots"
     folder.mkdir(exist_ok=True)
     written = []
@@ -47,7 +52,7 @@ def plot_sweep(out_dir: str | Path, swept_paths: list[str]) -> list[Path]:
             key = key if isinstance(key, tuple) else (key,)
             name = ", ".join([str(key[0])] + [f"{p.split('.')[-1]}={v}" for p, v in zip(others, key[1:])])
             g = group.sort_values(x)
-            ax.plot(g[x] * scale, g[metric], marker="o", label=name)
+            ax.plot(g[x] * scale if numeric else g[x].astype(str), g[metric], marker="o", label=name)
         ax.set_xlabel(label)
         ax.set_ylabel(metric)
         ax.grid(True, alpha=0.3)
