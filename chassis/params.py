@@ -81,8 +81,10 @@ class ChassisParameters(BaseModel):
     shoe_thickness_m: float = Field(0.03, gt=0, description="track (shoe / band) thickness; choice")
     shoe_mass_kg: float = Field(2.0, gt=0, description="mass of one 90 mm shoe (~22 kg/m of track); choice")
     track_pretension_n: float = Field(
-        6000.0, gt=0,
-        description="static track tension (about half the half-vehicle weight); choice. Sets the default "
+        3000.0, gt=0,
+        description="static track tension (about a quarter of the half-vehicle weight); choice: the tension "
+        "pulls the end wheels up by ~0.7 T each, so 3 kN loads them with ~4.2 kN against 2.2 kN for the inner "
+        "ones (6 kN made it 6.2 kN); the band still climbs the 200 mm step at 2 kN. Sets the default "
         "tension.force input: tension_force = 2 x pretension (idler wrapped by ~180 deg)")
     track_friction: float = Field(0.8, gt=0, description="shoe-ground friction coefficient (chain); rubber on concrete")
 
