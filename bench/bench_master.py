@@ -389,10 +389,16 @@ def main(argv: list[str] | None = None) -> int:
         "min_wall_us": best,
         "median_cpu_us": cpu,
         "cpu": {
+            "scripted_master_us": cpu["scripted.master"],
+            "scripted_units_step_us": cpu["scripted.units_step"],
+            "scripted_exchange_us": cpu["scripted.exchange"],
+            "scripted_bookkeeping_us": cpu["scripted.master"] - cpu["scripted.units_step"] - cpu["scripted.exchange"],
             "fmu_master_us": cpu["fmu.master"],
             "fmu_do_step_us_both": cpu["fmu.do_step"],
             "fmu_exchange_us": cpu["fmu.exchange"],
             "fmu_bookkeeping_us": cpu["fmu.master"] - cpu["fmu.do_step"] - cpu["fmu.exchange"],
+            "fmu_bookkeeping_over_do_step_per_fmu": (cpu["fmu.master"] - cpu["fmu.do_step"] - cpu["fmu.exchange"])
+            / (cpu["fmu.do_step"] / 2),
             "ecospy_us": cpu.get("ecospy"),
             "ours_over_ecospy": cpu["fmu.master"] / cpu["ecospy"] if "ecospy" in cpu else None,
         },
