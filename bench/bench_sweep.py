@@ -6,7 +6,9 @@ sweep wall times and their ratio (target: >= 1.8). Cluster start-up is excluded 
 the sweep times and reported on its own. ``cpu_share_per_worker`` is the cases' CPU
 seconds / (workers x sweep wall time): near 1 means each worker had a core to itself;
 well below 1 means the machine was busy with something else (the speed-up then
-measures the machine, not the sweep).
+measures the machine, not the sweep). The control runs the same cases on plain
+process pools of 2 and 1 (no dask), right after: the speed-up this machine gives at
+that moment to any two processes.
 
 Cases (``--case``):
 - ``real``: the shipped trapezoid scenario (cosim.run.run_scenario) with the end time
@@ -83,12 +85,23 @@ def _sweep_time(client, spec, cases, runner) -> tuple[float, list[float], list[s
     return wall, [float(r["wall_time_s"]) for r in out.rows], [r["status"] for r in out.rows], cpu
 
 
+def _plain_pool_time(pool, cases, runner) -> float:
+    """Wall time (s) of the same cases on a plain process pool (the machine's control)."""
+    from cosim.sweep import run_case
+
+    t0 = time.perf_counter()
+    list(pool.map(run_case, [c.case_id for c in cases], [c.data for c in cases], [runner] * len(cases)))
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", choices=["auto", "real", "synthetic"], default="auto")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--end-time", type=float, default=6.0, help="real case: simulated seconds per case")
     ap.add_argument("--work-s", type=float, default=3.0, help="synthetic case: CPU seconds per case")
+    ap.add_argument("--no-control", action="store_true",
+                    help="skip the control: the same cases on plain process pools of 2 and 1 (no dask)")
     args = ap.parse_args()
 
     load_start = os.getloadavg()[0]
@@ -136,6 +149,18 @@ def main() -> None:
             cluster = c.cluster
             c.close()
             cluster.close()
+    p1, p2 = [], []
+    if not args.no_control:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(2, mp_context=ctx) as pool2, ProcessPoolExecutor(1, mp_context=ctx) as pool1:
+            for pool in (pool2, pool1):
+                _plain_pool_time(pool, cases[:2], runner)  # warm-up, as for the clusters
+            for _ in range(args.repeats):
+                p2.append(_plain_pool_time(pool2, cases, runner))
+                p1.append(_plain_pool_time(pool1, cases, runner))
     m1, m2 = statistics.median(t1), statistics.median(t2)
     print(json.dumps({
         "bench": "sweep_parallel_efficiency",
@@ -156,6 +181,9 @@ def main() -> None:
         "target_speedup": 1.8,
         "meets_target": m1 / m2 >= 1.8,
         "cluster_start_s": {"2_workers": start_2, "1_worker": start_1},
+        "control_plain_pool_1_s": p1,
+        "control_plain_pool_2_s": p2,
+        "control_speedup_2_vs_1": (statistics.median(p1) / statistics.median(p2)) if p1 else None,
         "all_ok": all(s == "ok" for s in statuses),
         "cpu_count": os.cpu_count(),
         "load_avg_1min_at_start": load_start,
