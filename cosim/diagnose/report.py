@@ -74,6 +74,20 @@ def as_json(r) -> dict:
             "heldout_channels": _channels(c["heldout_channels"], r.noise),
             "parameters": _params(fr), "model_runs": c["model_runs"],
         })
+    sig = (r.noise[0], r.noise[1], r.noise[1])
+    models = {"nominal": r.nominal_residuals, "baseline": r.baseline_residuals}
+    if r.chosen is not None:
+        models["extended"] = r.chosen["residuals"]
+    stats = []
+    for j, run in enumerate(r.dataset.runs):
+        row = {"run": run.name}
+        for key, res in models.items():
+            n = len(res[j]) // 3
+            row[key] = {c: {"rms": _num(np.sqrt(np.mean(res[j][k * n:(k + 1) * n] ** 2)) * sig[k]),
+                            "mean": _num(np.mean(res[j][k * n:(k + 1) * n]) * sig[k]), "unit": _UNITS[c]}
+                        for k, c in enumerate(CHANNELS)}
+        stats.append(row)
+    out["residual_statistics"] = stats  # model - measured, in-sample, per run
     ch = r.chosen
     if ch is not None:
         ext_ms = ch["heldout_channels"]
