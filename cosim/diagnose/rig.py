@@ -146,7 +146,7 @@ PARAM_NAMES = tuple(RigParameters.model_fields)
 _I = {n: i for i, n in enumerate(PARAM_NAMES)}
 (P_A1, P_A2, P_ATM, P_TANK, P_P0, P_V0, P_N, P_RHO, P_MU, P_D, P_L, P_XIO, P_XII, P_REC, P_REB,
  P_S0, P_S1, P_S2, P_FS, P_FC, P_VS, P_XTOP, P_XBOT, P_KST, P_CST, P_V2, P_K, P_PCAV, P_GAM,
- P_TAU, P_ALPHA, P_LEAK, P_CM, P_LI, P_BETA, P_MM, P_ZM) = range(len(PARAM_NAMES))
+ P_TAU, P_ALPHA, P_LEAK, P_CM, P_LI, P_BETA, P_MM, P_CMD) = range(len(PARAM_NAMES))
 assert PARAM_NAMES[P_BETA] == "friction_pressure_gain" and PARAM_NAMES[P_LI] == "fluid_inertia_length_m"
 
 
@@ -313,7 +313,7 @@ def _simulate(x, v, a, h, th, fl, mass0, out_f, out_p1, out_p2):
     vr_prev = v[0]
     k_m = 1.0 / cm if cm > 0.0 else 0.0
     m_m = th[P_MM]
-    c_m = th[P_ZM]
+    c_m = th[P_CMD]
     p0 = th[P_P0]
     denom = p0 - th[P_TANK]
     for k in range(n):
