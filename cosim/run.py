@@ -238,8 +238,8 @@ def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
 class DivergenceWatch:
     """Stops the run (UnitError) when a state turns non-finite or the hull explodes.
 
-    Checks every numeric column that is finite at the start for NaN/inf (one sum per
-    row) and |hull.az| against
+    Checks every numeric column of the row (what the master reads for connections and
+    observers) that is finite at the start for NaN/inf (one sum per row) and |hull.az| against
     max_abs_bounce_acc_m_per_s2, |hull.pitch| against max_abs_pitch_rad.
     """
 
@@ -251,6 +251,9 @@ class DivergenceWatch:
         self._num: list[int] = []
         self._watch: list[tuple[int, float, str]] = []
         self._cols: list[str] = []
+
+    def needs(self, available: list[str]) -> list[str]:
+        return [c for c in (f"{self.unit}.hull.az", f"{self.unit}.hull.pitch") if c in available]
 
     def start(self, info: Any) -> None:
         self._cols = list(info.columns)
@@ -290,6 +293,10 @@ class _Decimated:
         self.inner, self.every = inner, every
         self._last: tuple[int, float, list[Any]] | None = None
 
+    def needs(self, available: list[str]) -> list[str] | None:
+        needs = getattr(self.inner, "needs", None)
+        return needs(available) if needs is not None else None
+
     def start(self, info: Any) -> None:
         self.inner.start(info)
 
@@ -314,6 +321,9 @@ class _Progress:
         self.bar = None
         self._every = 1
         self._done = 0
+
+    def needs(self, available: list[str]) -> list[str]:
+        return []
 
     def start(self, info: Any) -> None:
         from tqdm import tqdm
@@ -451,7 +461,7 @@ def run_scenario(
             if ports else None
         master = Master(system, macro_step=m.macro_step_s, algorithm=_algorithm(scenario),
                         start_time=m.start_time_s, extrapolation=m.extrapolation, correction=correction,
-                        observers=obs, events=events, substeps=_substeps(scenario))
+                        observers=obs, events=events, substeps=_substeps(scenario), feedthrough=m.feedthrough)
         result = master.run(t_end=m.end_time_s)
     finally:
         if built:

@@ -332,6 +332,18 @@ class MasterSpec(_Model):
     energy_correction: bool = Field(False, description="NEPCE-style correction of power exchanged at force/velocity ports")
     start_time_s: float = Field(0.0, ge=0)
     end_time_s: float = Field(gt=0, description="end of the run (s)")
+    feedthrough: Union[Literal["auto"], list[str]] = Field(
+        "auto", description="units whose outputs depend directly on their inputs (re-read after each step with "
+        "the inputs at the step's end); 'auto' = as the units declare (the FMU: from its ModelStructure); [] = none")
+
+    @field_validator("feedthrough")
+    @classmethod
+    def _feedthrough(cls, v: Any) -> Any:
+        if isinstance(v, list):
+            bad = [u for u in v if u not in UNIT_NAMES]
+            if bad:
+                raise ValueError(f"unknown unit(s) {bad}; valid: {', '.join(UNIT_NAMES)}")
+        return v
 
     @field_validator("algorithm", mode="before")
     @classmethod
