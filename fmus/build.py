@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import zipfile
@@ -68,8 +70,6 @@ def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
     out_dir: build folder (created). force: rebuild even if an FMU built from the same
     sources is already there (its digest is recorded next to it).
     """
-    from pythonfmu.builder import FmuBuilder  # build-time only dependency
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     dest = out_dir / f"{FMU_NAME}.fmu"
@@ -89,24 +89,42 @@ def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
         (stage / "manifest.json").write_text(json.dumps(manifest, indent=1))
         (stage / "requirements.txt").write_text(_RUNTIME_REQUIREMENTS)
         tmp_fmu = stage / "out" / f"{FMU_NAME}.fmu"
-        try:
-            FmuBuilder.build_FMU(
-                script, dest=tmp_fmu,
-                project_files=[stage / pkg, stage / "manifest.json", stage / "requirements.txt"],
-                canGetAndSetFMUstate=True, canSerializeFMUstate=True,
-                canHandleVariableCommunicationStepSize=True, needsExecutionTool=False)
-        except Exception as exc:  # pythonfmu raises bare exceptions; give them a location
-            raise FMUError(f"building {dest} failed: {exc}", path=str(dest)) from exc
-        finally:
-            # pythonfmu imported the slave from the staging folder and left it on sys.path
-            # and in sys.modules; an FMU instantiated later in this process would then pick
-            # up that stale module (seen: segfault in fmi2Instantiate).
-            sys.modules.pop(script.stem, None)
-            while str(stage) in sys.path:
-                sys.path.remove(str(stage))
+        _run_pythonfmu(script, tmp_fmu, [stage / pkg, stage / "manifest.json", stage / "requirements.txt"],
+                       dest)
         _rewrite_model_description(tmp_fmu, dest)
+    with zipfile.ZipFile(dest) as z:
+        if f"binaries/linux64/{FMU_NAME}.so" not in z.namelist():
+            raise FMUError(f"{dest}: built without binaries/linux64/{FMU_NAME}.so "
+                           "(pythonfmu installed without its binaries?)", path=str(dest))
     stamp.write_text(digest + "\n")
     return dest
+
+
+_BUILD_CHILD = """
+import json, sys
+from pythonfmu.builder import FmuBuilder
+a = json.loads(sys.argv[1])
+FmuBuilder.build_FMU(a["script"], dest=a["dest"], project_files=a["files"], **a["options"])
+"""
+
+
+def _run_pythonfmu(script: Path, dest: Path, files: list[Path], final: Path) -> None:
+    """Run pythonfmu's builder in a child process.
+
+    In-process it is unsafe once any pythonfmu FMU has been loaded: the FMU puts its own
+    copy of the pythonfmu package (without the binaries) first on sys.path, so the builder
+    imported afterwards zips an FMU with no binaries; and the builder imports the slave,
+    which then shadows the FMU's own slave module (seen: segfault in fmi2Instantiate).
+    """
+    args = {"script": str(script), "dest": str(dest), "files": [str(f) for f in files],
+            "options": {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
+                        "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-c", _BUILD_CHILD, json.dumps(args)], capture_output=True,
+                          text=True, env=env, cwd=str(script.parent), timeout=600)
+    if proc.returncode != 0 or not dest.exists():
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
+        raise FMUError(f"building {final} failed: " + " | ".join(tail), path=str(final))
 
 
 def _rewrite_model_description(src: Path, dest: Path) -> None:
@@ -126,7 +144,7 @@ def _rewrite_model_description(src: Path, dest: Path) -> None:
 
 def _complete_model_description(xml: bytes) -> bytes:
     root = ET.fromstring(xml)
-    units: dict[str, str] = {p["name"]: p["unit"] for p in parameter_table()}
+    units: dict[str, str] = {p["name"]: p["unit"] for p in parameter_table() if p["unit"]}
     units.update({p.name: p.unit for p in (*INPUTS, *OUTPUTS) if p.unit})
     units["gas_precharge_volume"] = "m3"
 

@@ -38,7 +38,7 @@ def source_digest3() -> str:
 
 
 def _unit_exponents() -> dict[str, dict[str, int]]:
-    used = {p["unit"] for p in parameter_table()} | {p.unit for p in (*INPUTS, *OUTPUTS) if p.unit} | {"s"}
+    used = {p["unit"] for p in parameter_table() if p["unit"]} | {p.unit for p in (*INPUTS, *OUTPUTS) if p.unit} | {"s"}
     return {u: UNIT_EXPONENTS[u] for u in sorted(used)}
 
 

@@ -108,6 +108,15 @@ class CircuitParameters(BaseModel):
     # numerics
     max_internal_step: float = _f(1e-3, "s", "Longest implicit internal step inside one macro step")
     newton_tolerance: float = _f(1e-11, "1", "Newton tolerance on each node's oil amount, relative to its volume")
+    # extension found on the measured rig data (cosim diagnose, docs/diagnose-findings.md)
+    gas_heat_transfer: bool = Field(
+        False, description="Gas exchanges heat with the wall (energy balance, time constant) instead "
+        "of the fixed polytropic index; found on the bench-rig data [-]",
+        json_schema_extra={"unit": ""})
+    gas_thermal_time_constant: float = _f(0.42, "s", "Gas-to-wall thermal time constant "
+                                          "(gas_heat_transfer; fitted on the bench rig: 0.42 s)")
+    gas_heat_capacity_ratio: float = _f(1.4, "1", "Heat capacity ratio of the gas (nitrogen 1.4; "
+                                        "gas_heat_transfer)", gt=1.0)
 
     @model_validator(mode="after")
     def _consistent(self) -> "CircuitParameters":
@@ -133,7 +142,7 @@ def parameter_table() -> list[dict[str, Any]]:
     for name in PARAMETER_NAMES:
         f = fields[name]
         row = {"name": name, "default": float(f.default), "unit": f.json_schema_extra["unit"],
-               "description": f.description}
+               "description": f.description, "type": "Boolean" if f.annotation is bool else "Real"}
         for meta in f.metadata:  # annotated_types bounds: Gt, Ge, Le
             for bound in ("gt", "ge", "le"):
                 if hasattr(meta, bound):

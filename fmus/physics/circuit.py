@@ -375,6 +375,15 @@ def _substep(state, par, inputs, tau0, hs):
     if iters < 0:
         return False
     state[L.ST_NEWTON] += iters
+    if par[L.P_GAS_HEAT_TRANSFER] > 0.5:
+        a1, _ = _areas(par)
+        v0 = a1 * par[L.P_GAS_CHAMBER_LENGTH]
+        vmin = 1e-3 * v0
+        for i in range(L.N_CYL):
+            state[L.ST_THETA + i] = C.gas_theta_update(
+                state[L.ST_THETA + i], max(v0 - a1 * state[L.ST_XEND + i], vmin),
+                max(v0 - a1 * xs[i], vmin), hs, par[L.P_GAS_HEAT_CAPACITY_RATIO],
+                par[L.P_GAS_THERMAL_TIME_CONSTANT])
     for i in range(L.N_CYL + 1):
         state[L.ST_XEND + i] = xs[i]
     state[L.ST_TANK] += hs * (q[L.BR_VALVE_B] + q[L.BR_VALVE_D] + q[L.BR_RELIEF])
@@ -458,8 +467,13 @@ def circuit_outputs(state, par, inputs, out):
     for i in range(L.N_CYL):
         x = inputs[L.IN_X + i]
         v = inputs[L.IN_V + i]
-        pg, _ = C.gas_pressure(x, par[L.P_GAS_PRECHARGE_PRESSURE], v0, a1,
-                               par[L.P_GAS_POLYTROPIC_INDEX], 1e-3 * v0)
+        if par[L.P_GAS_HEAT_TRANSFER] > 0.5:
+            pg = C.gas_pressure_thermal(x, xs[i], state[L.ST_THETA + i],
+                                        par[L.P_GAS_PRECHARGE_PRESSURE], v0, a1,
+                                        par[L.P_GAS_HEAT_CAPACITY_RATIO], 1e-3 * v0)
+        else:
+            pg, _ = C.gas_pressure(x, par[L.P_GAS_PRECHARGE_PRESSURE], v0, a1,
+                                   par[L.P_GAS_POLYTROPIC_INDEX], 1e-3 * v0)
         ff = C.lugre_force(state[L.ST_Z + i], v, par[L.P_LUGRE_SIGMA0], par[L.P_LUGRE_SIGMA1],
                            par[L.P_LUGRE_SIGMA2], par[L.P_LUGRE_COULOMB_FORCE],
                            par[L.P_LUGRE_STATIC_FORCE], par[L.P_LUGRE_STRIBECK_VELOCITY])
@@ -519,6 +533,7 @@ def initial_state(par, inputs, state):
         state[L.ST_S + k] = _oil_for_pressure(k, target, par, xs)
     for i in range(L.N_CYL):
         state[L.ST_Z + i] = 0.0
+        state[L.ST_THETA + i] = 1.0  # at rest the gas is at wall temperature
     for iv in range(4):
         state[L.ST_VALVE + iv] = 1.0 if inputs[L.IN_VALVE + iv] > 0.5 else 0.0
     state[L.ST_TANK] = 0.0

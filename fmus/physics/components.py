@@ -31,6 +31,8 @@ __all__ = [
     "end_stop_force",
     "liquid_pressure",
     "accumulator_pressure",
+    "gas_theta_update",
+    "gas_pressure_thermal",
 ]
 
 _LAMINAR_COEFF = 80.0  # the paper's laminar law lambda = 80/Re (Hagen-Poiseuille would be 64)
@@ -274,3 +276,34 @@ def accumulator_pressure(s, dead_vol, gas_vol, p_pre, n, bulk, p_ref, p_cav):
         return p_lim + bulk / dead_vol * (vmin - vg), bulk / dead_vol
     p = p_pre * (gas_vol / vg) ** n
     return p, n * p / vg
+
+
+@njit(cache=True)
+def gas_theta_update(theta, vol_old, vol_new, h, gamma, tau):
+    """Gas temperature ratio theta = T/T_wall over a step (extension gas_heat_transfer).
+
+    Energy balance of the gas with heat exchange to the wall (time constant tau, s):
+    d theta/dt = -(gamma - 1) theta (dV/dt) / V + (1 - theta) / tau. Split exactly: the
+    adiabatic change theta (V_old/V_new)^(gamma-1) for the volume change, then the
+    exponential relaxation to the wall over h, so any h is stable. Volumes in m3.
+    """
+    th = theta * (vol_old / vol_new) ** (gamma - 1.0)
+    return 1.0 + (th - 1.0) * math.exp(-h / tau)
+
+
+@njit(cache=True)
+def gas_pressure_thermal(x, x_ref, theta, p0, v0, a1, gamma, v_min):
+    """Gas pressure with heat transfer for displacement x, theta known at x_ref.
+
+    The step from x_ref to x is adiabatic (instantaneous); the gas mass is the pre-charge's,
+    so p1 = p0 (V0/V1) theta_x with theta_x = theta (V(x_ref)/V(x))^(gamma-1).
+    Returns p1 in Pa abs. Arguments as gas_pressure; gamma: heat capacity ratio (-).
+    """
+    vol = v0 - a1 * x
+    vref = v0 - a1 * x_ref
+    if vol < v_min:
+        vol = v_min
+    if vref < v_min:
+        vref = v_min
+    th = theta * (vref / vol) ** (gamma - 1.0)
+    return p0 * (v0 / vol) * th

@@ -61,6 +61,9 @@ P_TENSION_VOLUME = 47
 P_TENSION_INITIAL_PRESSURE = 48
 P_MAX_INTERNAL_STEP = 49
 P_NEWTON_TOLERANCE = 50
+P_GAS_HEAT_TRANSFER = 51
+P_GAS_THERMAL_TIME_CONSTANT = 52
+P_GAS_HEAT_CAPACITY_RATIO = 53
 
 PARAMETER_NAMES = tuple(
     name[2:].lower() for name, value in sorted(
@@ -114,7 +117,9 @@ ST_TANK = ST_VALVE + 4          # net oil volume returned to the tank since star
 ST_Q = ST_TANK + 1              # branch flows of the last solve (m3/s), N_BRANCHES slots
 ST_XEND = ST_Q + N_BRANCHES     # cylinder (N_CYL) and tension displacements the node
                                 # volumes were solved at (m): the oil pressures belong to them
-ST_NEWTON = ST_XEND + N_CYL + 1  # solver statistics: Newton iterations since start
+ST_THETA = ST_XEND + N_CYL + 1  # gas temperature / wall temperature per cylinder
+                                # (gas_heat_transfer), at the ST_XEND displacement
+ST_NEWTON = ST_THETA + N_CYL    # solver statistics: Newton iterations since start
 ST_SPLITS = ST_NEWTON + 1       # substeps that had to be split to converge
 N_STATE = ST_SPLITS + 1
 

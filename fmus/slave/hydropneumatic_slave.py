@@ -96,10 +96,17 @@ class Hydropneumatic(Fmi2Slave):
         self.circuit = _circuit_mod.Circuit(defaults)
         self._initialized = False
         for i, p in enumerate(_MANIFEST["parameters"]):
-            self.register_variable(Real(
-                p["name"], causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                description=p["description"], start=p["default"],
-                getter=self._par_getter(i), setter=self._par_setter(i)))
+            if p.get("type") == "Boolean":
+                var = Boolean(p["name"], causality=Fmi2Causality.parameter,
+                              variability=Fmi2Variability.fixed, description=p["description"],
+                              start=bool(p["default"]), getter=self._par_getter(i, bool),
+                              setter=self._par_setter(i))
+            else:
+                var = Real(p["name"], causality=Fmi2Causality.parameter,
+                           variability=Fmi2Variability.fixed, description=p["description"],
+                           start=p["default"], getter=self._par_getter(i),
+                           setter=self._par_setter(i))
+            self.register_variable(var)
         self.register_variable(Real(
             "gas_precharge_volume", causality=Fmi2Causality.calculatedParameter,
             variability=Fmi2Variability.fixed, description="V0 = A1 L [m3]",
@@ -108,8 +115,8 @@ class Hydropneumatic(Fmi2Slave):
         self._register_outputs()
 
     # -- variable plumbing ----------------------------------------------------------
-    def _par_getter(self, i):
-        return lambda: float(self.circuit.par[i])
+    def _par_getter(self, i, kind=float):
+        return lambda: kind(self.circuit.par[i])
 
     def _par_setter(self, i):
         def setter(value):

@@ -306,3 +306,48 @@ def test_failed_solve_raises_with_step():
     _set_cylinders(c, 0.01, 0.5)
     with pytest.raises(CircuitStepError, match="step of 0.001"):
         c.step(1e-3)
+
+
+def _gas_cycle(tau, amp, freq, cycles=3, h=1e-3):
+    """Sine stroke with gas_heat_transfer on; returns (gas volumes, gas pressures) of the last cycle."""
+    c = _circuit(gas_heat_transfer=True, gas_thermal_time_constant=tau)
+    w = 2 * math.pi * freq
+    n_cycle = int(round(1 / (freq * h)))
+    vols, ps = [], []
+    v0 = A1 * P.gas_chamber_length
+    for n in range(cycles * n_cycle + 1):
+        t = n * h
+        x, v = amp * math.sin(w * t), amp * w * math.cos(w * t)
+        _set_cylinders(c, x, v)
+        c.step(h)
+        _set_cylinders(c, amp * math.sin(w * (t + h)), amp * w * math.cos(w * (t + h)))
+        if n >= (cycles - 1) * n_cycle:
+            vols.append(v0 - A1 * amp * math.sin(w * (t + h)))
+            ps.append(_out(c, 0, L.OC_P_GAS))
+    return np.array(vols), np.array(ps)
+
+
+@pytest.mark.parametrize("tau, law", [(1e6, "adiabatic"), (1e-6, "isothermal")])
+def test_gas_heat_transfer_limits(tau, law):
+    """Heat exchange extension: a very slow wall gives p V^gamma = const (adiabatic), a
+    very fast one p V = const at the wall temperature (isothermal), from the pre-charge."""
+    vols, ps = _gas_cycle(tau, 0.03, 1.0, cycles=1)
+    v0 = A1 * P.gas_chamber_length
+    expo = P.gas_heat_capacity_ratio if law == "adiabatic" else 1.0
+    ref = P.gas_precharge_pressure * (v0 / vols) ** expo
+    assert np.max(np.abs(ps - ref) / ref) < 1e-3
+
+
+def test_gas_heat_transfer_dissipates_the_linear_theory_work():
+    """Between the limits the p-V curve is a loop: the work done on the gas per cycle is
+    pi dV^2 (p0/V0)(gamma-1) w tau / (1 + (w tau)^2) for small strokes (linearised energy
+    balance, derived independently of the kernel)."""
+    amp, freq, tau = 0.002, 0.5, 0.42
+    vols, ps = _gas_cycle(tau, amp, freq, cycles=4)
+    work = -np.sum(0.5 * (ps[1:] + ps[:-1]) * np.diff(vols))  # work done on the gas
+    v0 = A1 * P.gas_chamber_length
+    wt = 2 * math.pi * freq * tau
+    g = P.gas_heat_capacity_ratio
+    expect = math.pi * (A1 * amp) ** 2 * P.gas_precharge_pressure / v0 * (g - 1) * wt / (1 + wt**2)
+    assert work > 0
+    assert work == pytest.approx(expect, rel=0.05)

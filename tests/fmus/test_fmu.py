@@ -130,3 +130,22 @@ def test_invalid_parameters_fail_initialisation(instance):
     inst.set(rod_diameter=0.07)
     with pytest.raises(FMICallException):
         inst.fmu.exitInitializationMode()
+
+
+def test_gas_heat_transfer_switches_on_through_fmi(instance):
+    """The diagnosed extension is a Boolean FMU parameter: on, with a very slow wall, a
+    compression follows the adiabatic law p V^1.4 = const instead of the polytropic 1.3."""
+    inst = instance()
+    inst.fmu.enterInitializationMode()
+    inst.fmu.setBoolean([inst.vr["gas_heat_transfer"]], [True])
+    inst.set(gas_thermal_time_constant=1e6)
+    inst.fmu.exitInitializationMode()
+    length = 2.64e-4 / (math.pi / 4 * 0.06**2)
+    for n in range(20):
+        x = 0.001 * (n + 1)
+        inst.set(**{c: x for c in CYL_X}, **{c: 1.0 for c in CYL_V})
+        inst.fmu.doStep(currentCommunicationPoint=n * 1e-3, communicationStepSize=1e-3)
+    (p_gas,) = inst.real("cylinder[1].p_gas")
+    ratio = length / (length - 0.02)
+    assert p_gas == pytest.approx(801325.0 * ratio**1.4, rel=1e-6)
+    assert abs(p_gas / (801325.0 * ratio**1.3) - 1) > 0.02
