@@ -32,6 +32,7 @@ __all__ = [
     "active_window",
     "ef_sensitivity",
     "check_table",
+    "run_settings",
     "PAPER",
     "CRITERIA",
 ]
@@ -301,8 +302,12 @@ def _chamber(data: SweepData | None, notes: Mapping[str, str]) -> list[Verdict]:
         df = data.series("trapezoid", 0.04, ["chassis.hull.az"])
         when = ""
         if df is not None and "chassis.hull.az" in df:
-            i = int(df["chassis.hull.az"].abs().to_numpy().argmax())
-            when = f" at t = {float(df['time'].iloc[i]):.2f} s"
+            summ = data.folder / "cases" / r40["case"] / "summary.json"
+            win = json.loads(summ.read_text()).get("ride_window_s") if summ.exists() else None
+            t0 = win[0] if win and win[0] is not None else float(df["time"].iloc[0])
+            inside = df[df["time"] >= t0 - 1e-9]  # the peak the summary reports is the EF window's
+            i = int(inside["chassis.hull.az"].abs().to_numpy().argmax())
+            when = f" at t = {float(inside['time'].iloc[i]):.2f} s"
         ok = None if not math.isfinite(acc) else abs(acc - PAPER["breakdown_L40_peak_acc"]) <= 0.5 * 4.0
         out.append(Verdict("peak_acc_40", "chamber", "L = 40 mm: peak bounce acceleration ~4 m/s2 near t = 12.21 s",
                            "4 m/s2 at 12.21 s", f"{_fmt(acc)} m/s2{when}", CRITERIA["peak_acc_40"], ok,
@@ -412,6 +417,29 @@ def ef_sensitivity(data: SweepData | None, values: list[float]) -> list[str]:
                        f"{_fmt(ride_ef(df, window_s=act))} ({act[0]:.2f}-{act[1]:.2f} s) | "
                        f"{_fmt(ride_ef(df, window_s=w0, block_s=0.01))} |")
     return out if len(out) > 2 else []
+
+
+def run_settings(data: SweepData | None) -> str:
+    """One line on how the sweep's first case was run (from its scenario.yaml and summary.json)."""
+    import yaml
+
+    if data is None or not data.rows:
+        return ""
+    folder = data.folder / "cases" / data.rows[0]["case"]
+    try:
+        sc = yaml.safe_load((folder / "scenario.yaml").read_text())
+        summ = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return ""
+    m = sc.get("master", {})
+    alg = m.get("algorithm", "jacobi")
+    alg = alg.get("type", alg) if isinstance(alg, dict) else alg
+    ch = sc.get("units", {}).get("chassis", {})
+    phys = (ch.get("parameters") or {}).get("physics_step_s", "default")
+    win = summ.get("ride_window_s")
+    return (f"{alg}, macro step {m.get('macro_step_s')} s, extrapolation {m.get('extrapolation', 'constant')}, "
+            f"chassis physics step {phys} s, track {ch.get('track', 'band')}, "
+            f"end time {m.get('end_time_s')} s, EF window {win} s")
 
 
 def check_table(folder: str | Path) -> list[str]:
@@ -640,6 +668,9 @@ def generate(
         data = sweeps.get(k)
         n = len(data.rows) if data else 0
         src.setdefault(k, f"`{v}` ({n} ok case(s))" if data else f"`{v}`: no sweep.csv")
+        how = run_settings(data)
+        if how:
+            src[f"{k} settings"] = how
     out_md.parent.mkdir(parents=True, exist_ok=True)
     out_md.write_text(render_markdown(verdicts, figures=figs, doc_dir=out_md.parent, sources=src,
                                       preamble=preamble, checks=checks,

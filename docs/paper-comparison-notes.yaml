@@ -1,102 +1,131 @@
 # Explanations merged into docs/paper-comparison.md by `cosim compare --notes`.
 # Key = the statement's key (see cosim/paper_comparison.py); text = why we agree or not
-# and which run shows it. Numbers belong in the generated tables, not here: the notes
-# point at the table or check that carries them.
+# and which run shows it. The numbers are in the generated tables; the notes point at
+# the table or check that carries them and describe what it shows (they were written
+# against the results listed under Sources; re-read them when the model changes).
 preamble: |
-  **Reading this document.** Our numbers come from this project's co-simulation (the
-  hydropneumatic FMU coupled to the PyBullet chassis with the `band` track, gauss-seidel,
-  1 ms macro step, EF window from 1 s to the end of the 20 s run) and are compared with
-  the paper's AMESim + MBD results by the criteria in the last column. Where we
-  disagree, the notes below say why and which check (tables at the end) shows it.
+  **How to read this.** Our numbers come from this project's co-simulation: the
+  hydropneumatic FMU coupled to the PyBullet chassis with the `band` track, run with
+  the shipped scenarios' master settings (listed under Sources, "settings"; the EF
+  window starts at 1 s and runs to the end of the 20 s traverse). They are set against
+  the paper's AMESim + MBD results by the criterion in the last column. The model was
+  still changing while these runs were made (see Sources: the code of each sweep).
 
-  In short: (1) at the nominal L = 85 mm our wheels reach the cylinder's bottom stop
-  (negative breakdown) each time one rolls off the barrier, for every pipe of 3 mm and
-  wider; those impacts put few-millisecond spikes into the bounce and pitch
-  accelerations, and their crest factors dominate EF. The paper reports no breakdown at
-  85 mm. With the stroke doubled (check "diameter with the stroke doubled") the stops
-  are never reached and EF becomes nearly independent of d: the rise of EF with d is
-  the end stops, not the damping. (2) Even without stop impacts our EF is several times
-  the paper's: our signals are impulsive (wheel/band contacts at the barrier's edges)
-  and our window includes flat road before and after the barrier, both of which raise
-  crest factors (table "How much the metric's definition moves EF"); the paper does not
-  state its window or output rate. (3) The d = 1.5 mm result is not a co-simulation
-  artefact: a 4x smaller macro step moves EF by about 10 % (check "d = 1.5 mm at
-  smaller macro steps").
+  **Why we mostly disagree.**
+  1. *Our EF is several times the paper's everywhere* (about 70 to 670 against 11-21),
+     also at d = 1.5 mm where no end stop is reached. Not a co-simulation artefact: macro
+     steps from 1 ms down to 0.25 ms move it by about 10 % (check "d = 1.5 mm at
+     smaller macro steps"; its 0.5 ms row is the diameter sweep's own setting and
+     reproduces its number exactly). Part is the metric: our window includes flat road before and after the
+     barrier, and our signals are sampled every millisecond (table "How much the
+     metric's definition moves EF": over the traverse only, and on 10 ms means, EF
+     drops by up to 60 %). The rest is our contact dynamics: the band track and the
+     penalty wheel-road contacts give sharper bounce and pitch accelerations than the
+     paper's MBD model, so the crest factors max/rms are larger. The paper does not
+     state its window or output rate.
+  2. *At the nominal L = 85 mm our wheels reach the bottom stop* (negative breakdown)
+     when they roll off the barrier, for every pipe of 3 mm and wider (breakdowns
+     column of the sweeps); the paper reports none there. On the step these impacts
+     dominate EF and make it rise with d. With the stroke doubled (check "diameter with
+     the stroke doubled") the stops are never reached and EF becomes nearly independent
+     of d on both barriers: what d changes in our model is mainly whether and how hard
+     the wheels hit the stop, not the ride between impacts.
+  3. *The paper's steep fall of EF from 1.5 to 6 mm does not appear.* In our model the
+     1.5 mm pipe does throttle the flow as the paper says (oil-flow rows agree), but the
+     stiffer suspension raises EF only moderately on the trapezoid and not at all on
+     the step. Why is not settled by a run here; candidates are how the oil chamber
+     behaves under suction with a narrow pipe (cavitation, domain-notes section 2) and
+     our harsher contacts masking the difference.
 d_trend_trapezoid: |
-  The fall from 1.5 mm is absent because from 3 mm on every wider pipe lets the wheels
-  extend fast enough to hit the bottom stop as they roll off the barrier (breakdowns
-  column of runs/sweeps/pipe-diameter/sweep.csv, none at 1.5 mm); the impacts dominate
-  CF_BA and CF_AA. See the check "diameter with the stroke doubled": without the stops
-  EF is nearly flat in d.
+  EF at 1.5 mm is above the minimum but far from the paper's several-fold fall; the
+  curve is nearly flat from 3 to 12 mm. The trapezoid's bottom-stop episodes (one at
+  3 mm, four from 4.5 mm on) are mild; the stroke-doubled check gives a similar, flat
+  curve without them.
 d_trend_step: |
-  As on the trapezoid, and stronger: dropping off the 200 mm step sends each wheel to
-  its bottom stop for every d >= 3 mm (check "diameter with the stroke doubled").
+  Reversed: EF is lowest at 1.5 mm, the only diameter without bottom-stop breakdowns
+  when the wheels drop off the 200 mm step, and rises with d as the impacts get
+  harder. See check "diameter with the stroke doubled": without the stops the step's
+  EF no longer rises with d.
 d_rise_trapezoid: |
-  The rise above the minimum is the end-stop impacts growing with d (a wider pipe damps
-  the extension less, so the piston reaches the stop faster), not the damping loss the
-  paper describes; without stops (stroke doubled) EF does not rise with d.
+  Agrees by the criterion, but only because the trapezoid's curve is flat beyond 3 mm;
+  the mechanism the paper gives (damping falling with flow resistance) is not what
+  shapes our curve.
 d_rise_step: |
-  Same mechanism as on the trapezoid (check "diameter with the stroke doubled").
+  Our rise beyond the minimum is the bottom-stop impacts growing with d (a wider pipe
+  damps the extension less), not a slight damping effect.
 d15_trapezoid: |
-  Our EF at 1.5 mm (no breakdowns there) is several times the paper's 21.25. Not the
-  macro step (check "d = 1.5 mm at smaller macro steps"). Part is the metric's window
-  and output rate (table "How much the metric's definition moves EF": EF over the
-  traverse only, and on 10 ms means); the rest is our contact dynamics (band track,
-  penalty wheel-road contacts) producing sharper accelerations than the paper's MBD.
+  Several times the paper's 21.25. Not the macro step (check "d = 1.5 mm at smaller
+  macro steps": 1, 0.5 and 0.25 ms). Window and output rate account for part (table "How much the metric's
+  definition moves EF"); the rest is our sharper contact accelerations.
 d15_step: |
-  As for the trapezoid; the paper's step value is 11.34, ours is far above it, also with
-  the smaller macro steps (check "d = 1.5 mm at smaller macro steps").
+  Far above the paper's 11.34, nearly unchanged from 1 to 0.25 ms macro step (check "d = 1.5 mm at
+  smaller macro steps"). Over the traverse only, the step's EF at 1.5 mm falls by
+  about half (table "How much the metric's definition moves EF").
+d6_d12_trapezoid: |
+  Agrees.
 d6_d12_step: |
-  Both cases hit the bottom stops (several episodes each); the EF difference between
-  them is the difference in those impacts, which varies strongly from run to run of the
-  model as it evolves. Without stops (stroke doubled) 6 and 12 mm agree closely.
+  Both hit the bottom stops several times; the difference between them is the
+  difference in those impacts. Without stops (stroke doubled) they differ little.
 flow_trapezoid: |
-  Agrees: the 1.5 mm pipe throttles the oil flow to a fraction of the 6 and 12 mm
-  flows (Fig. 13 analogue below).
+  Agrees: the 1.5 mm pipe throttles the oil flow to a small fraction of the 6 and
+  12 mm flows (Fig. 13 analogue below).
 flow_step: |
   Agrees, as on the trapezoid.
 length_trapezoid: |
-  At d = 6 mm and L = 85 mm every run hits the bottom stops; a longer pipe damps the
-  extension more and softens those impacts, so EF falls with l by far more than 1. The
-  paper's "change below 1" holds for a suspension that does not reach its stops; our
-  stroke-doubled check shows EF without stop impacts is nearly independent of the pipe.
+  EF does not grow steadily with l: its largest value is at 0.1 m, where the short
+  pipe damps the wheels' extension least (the largest peak bounce acceleration of the
+  sweep); from 0.5 to 2 m it grows, as the paper says, but by far more than 1 because
+  our EF is several times larger (a change "below 1" on an EF of 11-21 is a few
+  percent; ours is a few percent per 0.5 m from 0.5 m on, more from 1.5 to 2 m).
 length_step: |
-  As on the trapezoid: the change is dominated by the bottom-stop impacts.
+  Agrees by the criterion at the end points, but the curve in between moves by tens:
+  on the step every run hits the bottom stops and the impacts, not the pipe loss,
+  set EF.
 L_optimum_trapezoid: |
-  Our optimum lies lower (around 60 mm) because the extension room is 155 mm - L: from
-  about L = 80 mm on the wheels reach the bottom stop when they roll off the barrier
-  (breakdowns in runs/sweeps/gas-chamber-length/sweep.csv), below about 50 mm they reach
-  the top stop. Between the two (50..70 mm) there are none and EF is lowest. The paper's
-  optimum at 80-85 mm implies its wheels droop less after the barrier: its chain track
-  carries them (see check "band vs chain track").
+  Our minimum sits lower (around 60 mm). The extension room is 155 mm - L: from
+  about L = 80 mm the wheels reach the bottom stop when they roll off the barrier,
+  below about 50 mm they reach the top stop (breakdowns in the chamber sweep); between
+  the two there are none and EF is lowest. The paper's optimum at 80-85 mm implies its
+  wheels droop less after the barrier, which a chain track carrying them would do; our
+  chain check (check "band vs chain track") still shows bottom stops at 85 and 110 mm.
 L_optimum_step: |
-  As on the trapezoid: the minimum sits where neither stop is reached.
+  Agrees by the criterion: the minimum lies at 70 mm, where the stops are reached
+  least (a few short bottom-stop episodes); that is the lowest value the criterion
+  accepts, below the paper's 80-85 mm.
 L_fall_trapezoid: |
-  EF falls from 50 to 60 mm as the paper says, then rises again from 70 mm where the
-  bottom-stop impacts begin (see the optimum note).
+  EF falls from 50 to 60 mm as the paper says, then rises again where the bottom-stop
+  episodes begin (see the optimum note).
 L_fall_step: |
-  As on the trapezoid.
+  As on the trapezoid: down from 50 to 70 mm, up at 80 mm as the bottom-stop episodes
+  multiply.
 L_sides_trapezoid: |
-  The rise below 50 mm agrees (top-stop breakdowns at L = 40 mm, as the paper's Test 1);
-  above 85 mm our EF does not keep rising because the bottom-stop impacts already begin
-  at 80 mm, so 85 mm is not our optimum to rise from.
+  Top-stop breakdowns appear at 50 mm and below (as the paper's Test 1) and bottom-stop
+  ones from 80 mm on, but on the trapezoid they raise EF only moderately; 85 mm is not
+  our minimum, so the rise "above 85 mm" is measured from a higher point.
+L_sides_step: |
+  The step's EF rises steeply above 85 mm (bottom stops at more wheels); below 50 mm it
+  stays high but no longer rises, the top stops at the first and last wheels setting
+  in from 50 mm already.
 breakdown_40: |
-  Agrees: at L = 40 mm the trapezoid drives cylinders to the top stop, the 4th among
-  them; ours also shows the 3rd and 5th, in the order the wheels climb the barrier. The
-  5th cylinder's top stop falls close to the paper's 12.21 s (our timing depends on the
-  barrier's position, 2.5 m ahead of the start).
+  Agrees: at L = 40 mm the trapezoid drives cylinders 3, 4 and 5 to the top stop in
+  turn as the hull tips over the barrier, the 4th among them. The largest bounce
+  acceleration coincides with the 5th cylinder's top stop, at a time within a few
+  hundredths of a second of the paper's 12.21 s.
 peak_acc_40: |
-  Our peak bounce acceleration is several times the paper's 4 m/s2: our top-stop
-  contact (stiff, damped, 2e7 N/m) and the band track's contacts are harsher than the
-  paper's, and the paper reads its value off a plotted curve (a coarser signal).
+  The time agrees closely (see breakdown_40); the magnitude is about 2.5 times the
+  paper's 4 m/s2: our top-stop contact (stiff, damped: 2e7 N/m, 2e4 N s/m, stated
+  choices in fmus/params.py) and the band track's contacts are harsher than the
+  paper's, and the paper reads its value off a plotted curve.
 breakdown_110: |
   We get negative breakdowns at L = 110 mm, but at cylinders 2 to 5 as each wheel rolls
-  off the barrier rather than at the 5th and 6th "where the track goes slack": the
-  band track cannot go slack (its tension is a force along the band), so the paper's
-  mechanism is not in the model the sweeps use. Check "band vs chain track" runs the
-  same case with the chain track, which can.
+  off the barrier, not at the 5th and 6th "where the track goes slack". The band track
+  cannot go slack (its tension is a force along the band); the chain track can, but
+  in our chain check (check "band vs chain track") the bottom stops still come at
+  cylinders 2 to 5: with 45 mm of extension room every wheel that drops off the
+  barrier reaches its stop, slack or not.
 step_smoother: |
-  In our model the step is rougher than the trapezoid: dropping off its 200 mm near-
-  vertical face sends every wheel to its bottom stop (breakdown counts in the diameter
-  sweep), while the trapezoid's ramps let the wheels follow the profile. The paper's
-  step is smoother, consistent with its wheels not reaching their stops.
+  In our model the step is rougher than the trapezoid in every case: dropping off its
+  200 mm, nearly vertical face sends the wheels to their bottom stops (breakdown counts
+  in the diameter sweep) and gives the largest bounce accelerations, while the
+  trapezoid's ramps let the wheels follow the profile. The paper's step is the
+  smoother, consistent with its wheels not reaching their stops.

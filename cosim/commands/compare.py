@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     preamble = notes.pop("preamble", "")
     checks = {}
     for item in args.check:
-        title, eq, folder = item.partition("=")
+        title, eq, folder = item.rpartition("=")  # titles may hold '=', folders rarely do
         if not eq or not title.strip() or not folder.strip():
             raise BadInput(f"--check {item!r}: write TITLE=DIR")
         checks[title.strip()] = Path(folder.strip())
@@ -67,9 +67,17 @@ def run(args: argparse.Namespace) -> int:
         prov = Path(folder) / "provenance.txt"
         if prov.exists():
             sources[f"{key} code"] = prov.read_text().strip()
+    for title, folder in checks.items():
+        prov = Path(folder) / "provenance.txt"
+        if prov.exists():
+            sources[f"check '{title}' code"] = prov.read_text().strip()
     sources = sources or None
     path, verdicts = generate(dirs, out_md=args.out, fig_dir=args.figures, notes=notes, preamble=preamble,
                               checks=checks, sources=sources)
+    unused = sorted(set(notes) - {v.key for v in verdicts})
+    if unused:
+        print(f"cosim compare: notes for no statement (keys: {', '.join(unused)}); valid keys: "
+              f"{', '.join(v.key for v in verdicts)}", file=sys.stderr)
     with_data = [v for v in verdicts if v.agrees is not None]
     print(f"cosim compare: {sum(v.agrees is True for v in with_data)} of {len(with_data)} statements with data "
           f"agree; wrote {path}", file=sys.stderr)
