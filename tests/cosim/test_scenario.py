@@ -350,3 +350,14 @@ def test_macro_step_must_be_a_multiple_of_the_chassis_step(tmp_path: Path) -> No
         units: {chassis: {parameters: {physics_step_s: 5.0e-4}}}
         """)
     assert load_scenario(p).master.macro_step_s == 1.5e-3
+
+
+def test_feedthrough_names_units(tmp_path: Path) -> None:
+    p = write(tmp_path, """\
+        master: {end_time_s: 1, feedthrough: [hydraulics, pump]}
+        road: {type: flat}
+        """)
+    err = problems_of(p)
+    assert err.problems[0].line == 1 and "unknown unit(s) ['pump']" in err.problems[0].message
+    sc = scenario_from_dict({"master": {"end_time_s": 1}, "road": {"type": "flat"}})
+    assert sc.master.feedthrough == "auto"
