@@ -102,7 +102,7 @@ def export_ssp(scenario: Any, out: str | Path) -> SSPExport:
     from cosim.scenario import expand_connections, split_endpoint
     from cosim.units.fmu import read_fmu_variables
     from cosim.vendor_fmu import apply_capabilities
-    from fmus.chassis_fmu import build_chassis_fmu
+    from fmus.chassis_fmu import build_chassis_fmu_isolated
 
     out = Path(out)
     if out.suffix != ".ssp":
@@ -151,8 +151,8 @@ def export_ssp(scenario: Any, out: str | Path) -> SSPExport:
 
     ch_params = scenario.units.chassis.parameters.model_copy(update={"speed_m_per_s": scenario.speed_kmh / 3.6})
     with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
-        ch_fmu = build_chassis_fmu(Path(tmp), params=ch_params, road=scenario.road.to_chassis_road(),
-                                   track=scenario.units.chassis.track)
+        ch_fmu = build_chassis_fmu_isolated(Path(tmp), params=ch_params, road=scenario.road.to_chassis_road(),
+                                           track=scenario.units.chassis.track)
         info = {"hydraulics": (fmu, {k: (v.causality, v.type, v.unit) for k, v in hyd_vars.items()}, fmu_start),
                 "chassis": (ch_fmu, {k: (v.causality, v.type, v.unit) for k, v in ch_vars.items()}, {})}
         ssd = _ssd(scenario, info, conns)

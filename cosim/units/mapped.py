@@ -94,6 +94,11 @@ class MappedFMUUnit(UnitBase):
     def variables(self) -> dict[str, VariableInfo]:
         return dict(self._vars)
 
+    @property
+    def direct_feedthrough(self) -> bool | None:
+        """The FMU's own (ModelStructure), see FMUUnit.direct_feedthrough: a mapping is affine per port."""
+        return self.inner.direct_feedthrough
+
     def setup(self, start_time: float) -> None:
         self.inner.setup(start_time)
 

@@ -24,7 +24,7 @@ from xml.etree import ElementTree as ET
 from cosim.errors import FMUError
 from cosim.fmu_units import DIM_NAMES, KNOWN_UNITS
 
-__all__ = ["build_chassis_fmu", "CHASSIS_FMU_NAME", "chassis_config"]
+__all__ = ["build_chassis_fmu", "build_chassis_fmu_isolated", "CHASSIS_FMU_NAME", "chassis_config"]
 
 CHASSIS_FMU_NAME = "chassis"
 _SLAVE = Path(__file__).resolve().parent / "chassis_slave.py"
@@ -76,6 +76,34 @@ def build_chassis_fmu(out_dir: str | Path, *, params: Any, road: Any, track: str
                 sys.path.remove(str(stage))
         _complete(built, dest, config)
     return dest
+
+
+def build_chassis_fmu_isolated(out_dir: str | Path, *, params: Any, road: Any, track: str = "band") -> Path:
+    """build_chassis_fmu in a child process (same arguments, same result).
+
+    pythonfmu's builder imports and instantiates the slave in the building process; in a
+    process that already runs pythonfmu FMUs that was seen to end in a segfault in a later
+    garbage collection, so a library caller (cosim export-ssp inside a sweep, tests) builds
+    out of process.
+    """
+    import subprocess
+
+    args = json.dumps({"out": str(out_dir), "params": params.model_dump(mode="json"),
+                       "road": road.model_dump(mode="json"), "track": track})
+    code = ("import json, sys\n"
+            "from chassis import ChassisParameters, Road\n"
+            "from fmus.chassis_fmu.build import build_chassis_fmu\n"
+            "a = json.loads(sys.stdin.read())\n"
+            "road = dict(a['road'])\n"
+            "if road.get('points') is not None: road['points'] = tuple(tuple(p) for p in road['points'])\n"
+            "p = build_chassis_fmu(a['out'], params=ChassisParameters(**a['params']), road=Road(**road), track=a['track'])\n"
+            "print('BUILT', p)\n")
+    proc = subprocess.run([sys.executable, "-c", code], input=args, capture_output=True, text=True)
+    built = [ln[6:] for ln in proc.stdout.splitlines() if ln.startswith("BUILT ")]
+    if proc.returncode != 0 or not built:
+        raise FMUError(f"building the chassis FMU in {out_dir} failed: {proc.stderr.strip()[-1500:]}",
+                       path=str(out_dir))
+    return Path(built[-1])
 
 
 def _complete(src: Path, dest: Path, config: dict[str, Any]) -> None:

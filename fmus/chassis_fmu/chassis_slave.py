@@ -19,6 +19,8 @@ from pathlib import Path
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
+__all__ = ["TrackedChassisFMU"]
+
 _CONFIG = json.loads((Path(__file__).resolve().parent / "chassis_config.json").read_text())
 
 

@@ -20,6 +20,8 @@ from pathlib import Path
 from pythonfmu3 import (Boolean, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3StepResult, Fmi3Variability, Float64,
                         Int32, Unit)
 
+__all__ = ["Hydropneumatic3"]
+
 _HERE = Path(__file__).resolve().parent
 _MANIFEST = json.loads((_HERE / "manifest.json").read_text())
 

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "vendor"))
-from vendor_fmus import VENDOR_MAPPING, build_vendor_strut, model_exchange_only  # noqa: E402
+from vendor_fmus import VENDOR_MAPPING, build_vendor_strut, isolated_build, model_exchange_only  # noqa: E402
 
 from cosim.cli import main  # noqa: E402
 from cosim.errors import FMUError  # noqa: E402
@@ -71,10 +71,8 @@ def test_our_fmu_maps_onto_itself(hydro_fmu):
 
 
 @pytest.fixture(scope="module")
-def hydro_fmu(tmp_path_factory) -> Path:
-    from fmus.build import build_fmu
-
-    return build_fmu(tmp_path_factory.mktemp("hp_inspect"))
+def hydro_fmu() -> Path:
+    return isolated_build("hydro")
 
 
 def test_cli_prints_report_and_exits_0(vendor_fmu, capsys):

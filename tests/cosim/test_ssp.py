@@ -21,7 +21,7 @@ import yaml
 
 VENDOR = Path(__file__).resolve().parents[1] / "vendor"
 sys.path.insert(0, str(VENDOR))
-from vendor_fmus import VENDOR_MAPPING, build_vendor_strut  # noqa: E402
+from vendor_fmus import VENDOR_MAPPING, build_vendor_strut, isolated_build  # noqa: E402
 
 from cosim.cli import main  # noqa: E402
 from cosim.errors import BadInput, ScenarioError  # noqa: E402
@@ -35,15 +35,14 @@ CHASSIS_IN = [f"cylinder[{i}].force" for i in range(1, 7)] + ["tension.force"]
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
-    from fmus.build import build_fmu
-
-    d = tmp_path_factory.mktemp("ssp_fmus")
-    return {"hydro": build_fmu(d / "hp"), "vendor": build_vendor_strut(d)}
+    return {"hydro": isolated_build("hydro"), "vendor": build_vendor_strut(tmp_path_factory.mktemp("ssp_fmus"))}
 
 
 def write_scenario(path: Path, fmu: Path, *, mapping=None, events=None, end=N * 1e-3) -> Path:
     data = {"name": path.stem, "units": {"hydraulics": {"path": str(fmu)}},
-            "master": {"algorithm": "jacobi", "macro_step_s": 1e-3, "end_time_s": end}, "road": {"type": "trapezoid"},
+            # plain Jacobi, as ecos runs it: no feedthrough re-read of the hydraulics' outputs
+            "master": {"algorithm": "jacobi", "macro_step_s": 1e-3, "end_time_s": end, "feedthrough": []},
+            "road": {"type": "trapezoid"},
             "outputs": {"variables": ["chassis.hull.z"]}}
     if mapping:
         data["units"]["hydraulics"]["mapping"] = mapping

@@ -17,11 +17,11 @@ IN = [f"cylinder[{i}].force" for i in range(1, 7)] + ["tension.force"]
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
     from chassis import ChassisParameters, Road
-    from fmus.chassis_fmu import build_chassis_fmu
+    from fmus.chassis_fmu import build_chassis_fmu_isolated
 
     params = ChassisParameters(speed_m_per_s=1 / 3.6)
     road = Road(kind="trapezoid")
-    return build_chassis_fmu(tmp_path_factory.mktemp("chfmu"), params=params, road=road), params, road
+    return build_chassis_fmu_isolated(tmp_path_factory.mktemp("chfmu"), params=params, road=road), params, road
 
 
 def forces(n: int, static: list[float]) -> list[float]:

@@ -17,6 +17,7 @@ import pytest
 VENDOR = Path(__file__).resolve().parents[1] / "vendor"
 sys.path.insert(0, str(VENDOR))
 from ecospy_run import motion  # noqa: E402
+from vendor_fmus import isolated_build  # noqa: E402
 
 from cosim.units.base import UnitBase, VariableInfo  # noqa: E402
 
@@ -54,10 +55,8 @@ class MotionSource(UnitBase):
 
 
 @pytest.fixture(scope="module")
-def hydro_fmu(tmp_path_factory) -> Path:
-    from fmus.build import build_fmu
-
-    return build_fmu(tmp_path_factory.mktemp("hp_ecos"))
+def hydro_fmu() -> Path:
+    return isolated_build("hydro")
 
 
 def ecos_rows(fmu: Path) -> dict:

@@ -61,6 +61,7 @@ def test_mapped_unit_gives_si_forces_with_our_signs(vendor_fmu):
     try:
         assert u.variables()["cylinder[3].force"].unit == "N"
         assert "strut_3.force" not in u.variables()  # the mapped vendor names are hidden
+        assert u.direct_feedthrough is True  # its ModelStructure: forces depend on stroke and rate
         u.setup(0.0)
         u.initialize()
         xs = [0.004, -0.002, 0.010, 0.0, 0.020, -0.015]

@@ -8,8 +8,10 @@ version); instances are terminated (freed) in finally blocks."""
 from __future__ import annotations
 
 import math
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +21,9 @@ from fmus.params import CircuitParameters
 from fmus.physics import layout as L
 from fmus.physics.circuit import Circuit
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "vendor"))
+from vendor_fmus import isolated_build  # noqa: E402
+
 CYL_X = [f"cylinder[{i}].displacement" for i in range(1, 7)]
 CYL_V = [f"cylinder[{i}].velocity" for i in range(1, 7)]
 OUT = ([f"cylinder[{i}].force" for i in range(1, 7)] + [f"cylinder[{i}].p_oil" for i in range(1, 7)]
@@ -26,11 +31,16 @@ OUT = ([f"cylinder[{i}].force" for i in range(1, 7)] + [f"cylinder[{i}].p_oil" f
 H = 1e-3
 
 
-@pytest.fixture(scope="session")
-def hydro_fmu3(tmp_path_factory):
-    from fmus.build_fmi3 import build_fmu3
+@pytest.fixture(scope="module")
+def hydro_fmu3():
+    return isolated_build("hydro3")
 
-    return build_fmu3(tmp_path_factory.mktemp("fmu3"))
+
+@pytest.fixture(scope="module")
+def hydro_fmu():
+    """The FMI 2.0 FMU (shared with the other interoperability tests; not tests/fmus/conftest's
+    in-process build)."""
+    return isolated_build("hydro")
 
 
 def inputs(n: int) -> tuple[list[float], list[float]]:
