@@ -101,17 +101,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--rounds", type=int, default=5)
     a = ap.parse_args(argv)
-    from vendor_fmus import VENDOR_MAPPING, build_vendor_strut
+    from vendor_fmus import VENDOR_MAPPING, build_vendor_strut, isolated_build
 
     from cosim.mapping import PortMapSpec
     from cosim.units.fmu import FMUUnit
     from cosim.units.mapped import MappedFMUUnit
-    from fmus.build import build_fmu
-    from fmus.build_fmi3 import build_fmu3
 
     with tempfile.TemporaryDirectory(prefix="bench_interop_") as tmp:
         tmp = Path(tmp)
-        fmu2, fmu3, vendor = build_fmu(tmp / "f2"), build_fmu3(tmp / "f3"), build_vendor_strut(tmp)
+        # built by child processes: pythonfmu's builders next to loaded FMUs corrupt the heap (seen at exit)
+        fmu2, fmu3, vendor = isolated_build("hydro"), isolated_build("hydro3"), build_vendor_strut(tmp)
         mapping = {k: PortMapSpec(**v) for k, v in VENDOR_MAPPING.items()}
         vendor_in = [f"strut_{i}.{q}" for q in ("stroke", "stroke_rate") for i in range(1, 7)] + ["tensioner.stroke",
                                                                                                    "tensioner.stroke_rate"]
