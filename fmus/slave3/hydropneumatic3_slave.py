@@ -98,10 +98,19 @@ class Hydropneumatic3(Fmi3Slave):
                                        variability=Fmi3Variability.continuous, description="Simulation time [s]",
                                        unit="s", getter=lambda: self.time))
         for i, p in enumerate(_MANIFEST["parameters"]):
+            if p.get("type") == "Boolean":  # a switch stored as 0/1 in the parameter array
+                self.register_variable(Boolean(
+                    p["name"], causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
+                    description=p["description"], start=bool(p["default"]),
+                    getter=self._par_getter(i, bool), setter=self._par_setter(i)))
+                continue
             self.register_variable(Float64(
                 p["name"], causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
-                description=p["description"], start=p["default"], unit=p["unit"],
+                description=p["description"], start=p["default"], unit=p["unit"] or None,
                 getter=self._par_getter(i), setter=self._par_setter(i)))
+        self.register_variable(Float64(
+            "gas_precharge_volume", causality=Fmi3Causality.calculatedParameter, variability=Fmi3Variability.fixed,
+            description="V0 = A1 L [m3]", unit="m3", getter=self._precharge_volume))
         for port in _interface.INPUTS:
             if port.kind == "Boolean":
                 self.register_variable(Boolean(
@@ -124,14 +133,19 @@ class Hydropneumatic3(Fmi3Slave):
                     description=port.description, unit=port.unit or None, getter=self._out_getter(port.index)))
 
     # -- variable plumbing ----------------------------------------------------------
-    def _par_getter(self, i):
-        return lambda: float(self.circuit.par[i])
+    def _par_getter(self, i, kind=float):
+        return lambda: kind(self.circuit.par[i])
 
     def _par_setter(self, i):
         def setter(value):
             if not self._initialized:
                 self.circuit.par[i] = float(value)
         return setter
+
+    def _precharge_volume(self):
+        par = self.circuit.par
+        bore = par[L.P_BORE_DIAMETER]
+        return float(0.7853981633974483 * bore * bore * par[L.P_GAS_CHAMBER_LENGTH])
 
     def _in_getter(self, idx, kind=float):
         return lambda: kind(self.circuit.inputs[idx])

@@ -100,6 +100,17 @@ def test_fmi3_description_is_valid_and_declares_time(hydro_fmu3):
             assert v.unit in defined, v.name
 
 
+def test_fmi3_declares_the_fmi2_variables(hydro_fmu3, hydro_fmu):
+    """Same names, causalities and types (FMI 3.0 type names mapped) as the FMI 2.0 FMU, plus time."""
+    from fmpy import read_model_description
+
+    t3 = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
+    v3 = {v.name: (v.causality, t3[v.type]) for v in read_model_description(str(hydro_fmu3)).modelVariables}
+    v2 = {v.name: (v.causality, v.type) for v in read_model_description(str(hydro_fmu)).modelVariables}
+    assert v3.pop("time") == ("independent", "Real")
+    assert v3 == v2
+
+
 def test_fmi3_equals_plain_physics_and_fmi2(hydro_fmu3, hydro_fmu):
     """300 steps of scripted motion: the FMI 3.0 FMU gives bit-for-bit the plain physics' outputs,
     and the FMI 2.0 FMU the same (forces, oil pressures, tension, line pressure, oil volume)."""
