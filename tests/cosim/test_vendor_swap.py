@@ -224,3 +224,28 @@ def test_si_reference_is_the_stated_law():
     u.set({"cylinder[4].displacement": 0.012, "cylinder[4].velocity": -0.05})
     assert u.get(["cylinder[4].force"])[0] == pytest.approx(si_force(0.012, -0.05), rel=1e-14)
     assert math.isclose(si_force(0.0, 0.0), STRUT_DEFAULTS_SI["piston_area_m2"] * (8.01325e5 - P_ATM))
+
+
+def test_cli_runs_a_swapped_scenario_file_with_a_relative_fmu_path(vendor_fmu, tmp_path):
+    """`cosim run` on a YAML file naming the vendor FMU relative to itself: exit 0, status ok, and the
+    recorded force at t0 is the closed form at the static compression (N, our sign)."""
+    import json
+    import shutil
+
+    import pandas as pd
+    import yaml
+
+    from cosim.cli import main
+
+    shutil.copy(vendor_fmu, tmp_path / "strut.fmu")
+    d = scenario_dict(Path("strut.fmu"), end_time_s=0.05)
+    d["units"]["hydraulics"]["path"] = "strut.fmu"
+    (tmp_path / "swap.yaml").write_text(yaml.safe_dump(d))
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "swap.yaml"), "--out", str(out), "--no-plots", "--no-progress"]) == 0
+    assert json.loads((out / "summary.json").read_text())["status"] == "ok"
+    ts = pd.read_parquet(out / "timeseries.parquet")
+    from chassis import ChassisParameters
+
+    static = ChassisParameters().static_compression_m  # where run_scenario starts the cylinders
+    assert ts["hydraulics.cylinder[1].force"].iloc[0] == pytest.approx(si_force(static, 0.0), rel=1e-12)
