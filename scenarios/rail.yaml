@@ -18,9 +18,9 @@ units:
       # stop contacts on the crossing need a finer step than the chassis' 1 ms default
       physics_step_s: 2.5e-4
 master:
-  # measured with `cosim steps` on the trapezoid (6 s, reference gauss-seidel/linear at
-  # 0.25 ms): gauss-seidel/constant at 0.5 ms is within 2.5 % (normalised RMS of bounce and
-  # pitch acceleration); at 1 ms 23 %; jacobi diverges at 1 ms
+  # measured by bench/bench_steps.py on the trapezoid (6 s, reference gauss-seidel/linear
+  # at 0.25 ms): gauss-seidel/constant at 0.5 ms is within 3.7 % (normalised RMS of bounce
+  # and pitch acceleration) at 150 us per step; at 1 ms 24 %; jacobi/constant at 0.5 ms 13 %
   algorithm: gauss-seidel
   macro_step_s: 5.0e-4
   extrapolation: constant

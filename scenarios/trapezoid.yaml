@@ -24,9 +24,9 @@ units:
 connections:
   - default                  # displacement/velocity -> FMU, forces -> chassis
 master:
-  # measured with `cosim steps` on the trapezoid (6 s, reference gauss-seidel/linear at
-  # 0.25 ms): gauss-seidel/constant at 0.5 ms is within 2.5 % (normalised RMS of bounce and
-  # pitch acceleration); at 1 ms 23 %; jacobi diverges at 1 ms
+  # measured by bench/bench_steps.py on the trapezoid (6 s, reference gauss-seidel/linear
+  # at 0.25 ms): gauss-seidel/constant at 0.5 ms is within 3.7 % (normalised RMS of bounce
+  # and pitch acceleration) at 150 us per step; at 1 ms 24 %; jacobi/constant at 0.5 ms 13 %
   algorithm: gauss-seidel
   macro_step_s: 5.0e-4
   extrapolation: constant
