@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
+import subprocess
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 from cosim.errors import FMUError
@@ -37,6 +40,34 @@ def source_digest3() -> str:
     return h.hexdigest()
 
 
+_BUILD_CHILD = """
+import json, sys
+from pythonfmu3 import FmuBuilder
+a = json.loads(sys.argv[1])
+print("BUILT", FmuBuilder.build_FMU(a["script"], dest=a["dest"], project_files=a["files"], **a["options"]))
+"""
+
+
+def _run_pythonfmu3(script: Path, out: Path, files: list[Path], final: Path) -> Path:
+    """Run pythonfmu3's builder in a child process (as fmus.build does for pythonfmu).
+
+    In-process it is unsafe once a pythonfmu3 FMU has been loaded: the FMU puts its own copy
+    of the package (without the binaries) first on sys.path, and the builder imports and
+    instantiates the slave, whose module and physics imports would then shadow the FMU's.
+    """
+    args = {"script": str(script), "dest": str(out), "files": [str(f) for f in files],
+            "options": {"canGetAndSetFMUState": True, "canSerializeFMUState": True,
+                        "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-c", _BUILD_CHILD, json.dumps(args)], capture_output=True,
+                          text=True, env=env, cwd=str(script.parent), timeout=600)
+    built = [ln[6:] for ln in proc.stdout.splitlines() if ln.startswith("BUILT ")]
+    if proc.returncode != 0 or not built or not Path(built[-1]).exists():
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
+        raise FMUError(f"building {final} failed: " + " | ".join(tail), path=str(final))
+    return Path(built[-1])
+
+
 def _unit_exponents() -> dict[str, dict[str, int]]:
     used = {p["unit"] for p in parameter_table() if p["unit"]} | {p.unit for p in (*INPUTS, *OUTPUTS) if p.unit} | {"s"}
     return {u: UNIT_EXPONENTS[u] for u in sorted(used)}
@@ -48,8 +79,6 @@ def build_fmu3(out_dir: str | Path, *, force: bool = True) -> Path:
     out_dir: build folder (created); force: rebuild even if one built from the same
     sources is there (digest recorded next to it).
     """
-    from pythonfmu3 import FmuBuilder  # build-time only dependency
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     dest = out_dir / f"{FMU3_NAME}.fmu"
@@ -73,22 +102,11 @@ def build_fmu3(out_dir: str | Path, *, force: bool = True) -> Path:
         (stage / "manifest.json").write_text(json.dumps(manifest, indent=1))
         (stage / "requirements.txt").write_text(_RUNTIME_REQUIREMENTS)
         out = stage / "out"
-        modules_before = set(sys.modules)
-        path_before = list(sys.path)
-        try:
-            built = FmuBuilder.build_FMU(
-                script, dest=out, project_files=[stage / pkg, stage / "manifest.json", stage / "requirements.txt"],
-                canGetAndSetFMUState=True, canSerializeFMUState=True,
-                canHandleVariableCommunicationStepSize=True, needsExecutionTool=False)
-        except Exception as exc:  # pythonfmu3 raises bare exceptions; give them a location
-            raise FMUError(f"building {dest} failed: {exc}", path=str(dest)) from exc
-        finally:
-            # the slave module and its staging folder must not outlive the build: a later
-            # instantiation in this process would pick them up (the FMI 2.0 builder's trap)
-            for name in set(sys.modules) - modules_before:
-                if name.startswith(script.stem):
-                    sys.modules.pop(name, None)
-            sys.path[:] = path_before
+        built = _run_pythonfmu3(script, out, [stage / pkg, stage / "manifest.json", stage / "requirements.txt"], dest)
         shutil.copy2(built, dest)
+    with zipfile.ZipFile(dest) as z:
+        if f"binaries/x86_64-linux/{FMU3_NAME}.so" not in z.namelist():  # FMI 3.0 platform tuple
+            raise FMUError(f"{dest}: built without binaries/x86_64-linux/{FMU3_NAME}.so "
+                           "(pythonfmu3 installed without its binaries?)", path=str(dest))
     stamp.write_text(digest + "\n")
     return dest

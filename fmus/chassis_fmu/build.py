@@ -47,8 +47,6 @@ def chassis_config(*, params: Any, road: Any, track: str) -> dict[str, Any]:
 
 def build_chassis_fmu(out_dir: str | Path, *, params: Any, road: Any, track: str = "band") -> Path:
     """Build out_dir/chassis.fmu for chassis.ChassisParameters params, chassis.Road road and track."""
-    from pythonfmu.builder import FmuBuilder  # build-time only dependency
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     dest = out_dir / f"{CHASSIS_FMU_NAME}.fmu"
@@ -61,30 +59,47 @@ def build_chassis_fmu(out_dir: str | Path, *, params: Any, road: Any, track: str
         script = stage / f"chassis_slave_{digest}.py"
         shutil.copy2(_SLAVE, script)
         (stage / "chassis_config.json").write_text(json.dumps(config, indent=1))
-        out = stage / "out"
-        try:
-            built = FmuBuilder.build_FMU(script, dest=out, project_files=[stage / "chassis_config.json"],
-                                         canGetAndSetFMUstate=True, canSerializeFMUstate=False,
-                                         canHandleVariableCommunicationStepSize=True, needsExecutionTool=False)
-        except Exception as exc:  # pythonfmu raises bare exceptions; give them a location
-            raise FMUError(f"building {dest} failed: {exc}", path=str(dest)) from exc
-        finally:
-            # pythonfmu leaves the slave in sys.modules and its folder on sys.path: a later
-            # instantiation in this process would pick up the stale module (segfault seen)
-            sys.modules.pop(script.stem, None)
-            while str(stage) in sys.path:
-                sys.path.remove(str(stage))
+        built = _run_pythonfmu(script, stage / "out", [stage / "chassis_config.json"], dest)
         _complete(built, dest, config)
+    with zipfile.ZipFile(dest) as z:
+        if f"binaries/linux64/{CHASSIS_FMU_NAME}.so" not in z.namelist():
+            raise FMUError(f"{dest}: built without binaries/linux64/{CHASSIS_FMU_NAME}.so", path=str(dest))
     return dest
+
+
+_BUILD_CHILD = """
+import json, sys
+from pythonfmu.builder import FmuBuilder
+a = json.loads(sys.argv[1])
+print("BUILT", FmuBuilder.build_FMU(a["script"], dest=a["dest"], project_files=a["files"], **a["options"]))
+"""
+
+
+def _run_pythonfmu(script: Path, out: Path, files: list[Path], final: Path) -> Path:
+    """pythonfmu's builder in a child process: in-process, after any pythonfmu FMU was loaded, it
+    imports the FMU's bundled copy of pythonfmu (no binaries) and zips an FMU without them, and
+    the slave it imports would shadow a loaded FMU's (the fmus.build trap)."""
+    import os
+    import subprocess
+
+    args = {"script": str(script), "dest": str(out), "files": [str(f) for f in files],
+            "options": {"canGetAndSetFMUstate": True, "canSerializeFMUstate": False,
+                        "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-c", _BUILD_CHILD, json.dumps(args)], capture_output=True, text=True,
+                          env=env, cwd=str(script.parent), timeout=600)
+    built = [ln[6:] for ln in proc.stdout.splitlines() if ln.startswith("BUILT ")]
+    if proc.returncode != 0 or not built or not Path(built[-1]).exists():
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
+        raise FMUError(f"building {final} failed: " + " | ".join(tail), path=str(final))
+    return Path(built[-1])
 
 
 def build_chassis_fmu_isolated(out_dir: str | Path, *, params: Any, road: Any, track: str = "band") -> Path:
     """build_chassis_fmu in a child process (same arguments, same result).
 
-    pythonfmu's builder imports and instantiates the slave in the building process; in a
-    process that already runs pythonfmu FMUs that was seen to end in a segfault in a later
-    garbage collection, so a library caller (cosim export-ssp inside a sweep, tests) builds
-    out of process.
+    Keeps the PyBullet client that reads the variables out of the caller too; cosim
+    export-ssp and the tests use it.
     """
     import subprocess
 
