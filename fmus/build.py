@@ -24,7 +24,7 @@ from cosim.errors import FMUError
 from fmus.params import parameter_table
 from fmus.physics.interface import INPUTS, OUTPUTS
 
-__all__ = ["build_fmu", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
+__all__ = ["build_fmu", "run_fmu_builder", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
 
 FMU_NAME = "hydropneumatic"
 _HERE = Path(__file__).resolve().parent
@@ -89,8 +89,10 @@ def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
         (stage / "manifest.json").write_text(json.dumps(manifest, indent=1))
         (stage / "requirements.txt").write_text(_RUNTIME_REQUIREMENTS)
         tmp_fmu = stage / "out" / f"{FMU_NAME}.fmu"
-        _run_pythonfmu(script, tmp_fmu, [stage / pkg, stage / "manifest.json", stage / "requirements.txt"],
-                       dest)
+        run_fmu_builder(script, tmp_fmu, files=(stage / pkg, stage / "manifest.json", stage / "requirements.txt"),
+                        options={"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
+                                 "canHandleVariableCommunicationStepSize": True,
+                                 "needsExecutionTool": False}, final=dest)
         _rewrite_model_description(tmp_fmu, dest)
     with zipfile.ZipFile(dest) as z:
         if f"binaries/linux64/{FMU_NAME}.so" not in z.namelist():
@@ -102,29 +104,36 @@ def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
 
 _BUILD_CHILD = """
 import json, sys
-from pythonfmu.builder import FmuBuilder
+from importlib import import_module
 a = json.loads(sys.argv[1])
-FmuBuilder.build_FMU(a["script"], dest=a["dest"], project_files=a["files"], **a["options"])
+builder = import_module(a["package"]).FmuBuilder
+print("BUILT", builder.build_FMU(a["script"], dest=a["dest"], project_files=a["files"], **a["options"]))
 """
 
 
-def _run_pythonfmu(script: Path, dest: Path, files: list[Path], final: Path) -> None:
-    """Run pythonfmu's builder in a child process.
+def run_fmu_builder(script: str | Path, dest: str | Path, *, files: tuple = (), options: dict | None = None,
+                    package: str = "pythonfmu", final: str | Path | None = None) -> Path:
+    """Build an FMU with pythonfmu (or pythonfmu3) in a child process; returns its path.
 
-    In-process it is unsafe once any pythonfmu FMU has been loaded: the FMU puts its own
-    copy of the pythonfmu package (without the binaries) first on sys.path, so the builder
-    imported afterwards zips an FMU with no binaries; and the builder imports the slave,
-    which then shadows the FMU's own slave module (seen: segfault in fmi2Instantiate).
+    script: the slave module; dest: FMU file or folder; files: project files; options:
+    the builder's model options; package: "pythonfmu" or "pythonfmu3"; final: the path
+    to name in errors (default dest).
+    In-process building is unsafe once any pythonfmu FMU has been loaded: the FMU puts its
+    own copy of pythonfmu (without the binaries) first on sys.path, so a builder imported
+    afterwards zips an FMU with no binaries; and the builder imports the slave, which then
+    shadows a loaded FMU's own slave module (seen: segfault in fmi2Instantiate).
     """
+    script = Path(script)
     args = {"script": str(script), "dest": str(dest), "files": [str(f) for f in files],
-            "options": {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
-                        "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}}
+            "options": dict(options or {}), "package": package}
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     proc = subprocess.run([sys.executable, "-c", _BUILD_CHILD, json.dumps(args)], capture_output=True,
                           text=True, env=env, cwd=str(script.parent), timeout=600)
-    if proc.returncode != 0 or not dest.exists():
+    built = [ln[6:] for ln in proc.stdout.splitlines() if ln.startswith("BUILT ")]
+    if proc.returncode != 0 or not built or not Path(built[-1]).exists():
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
-        raise FMUError(f"building {final} failed: " + " | ".join(tail), path=str(final))
+        raise FMUError(f"building {final or dest} failed: " + " | ".join(tail), path=str(final or dest))
+    return Path(built[-1])
 
 
 def _rewrite_model_description(src: Path, dest: Path) -> None:

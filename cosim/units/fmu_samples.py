@@ -136,7 +136,7 @@ def build_sample_fmus(out_dir: str | os.PathLike) -> dict[str, Path]:
     The slave modules have unique file names (pythonfmu FMUs sharing a module name
     clash in one process).
     """
-    from pythonfmu.builder import FmuBuilder
+    from fmus.build import run_fmu_builder
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -146,5 +146,6 @@ def build_sample_fmus(out_dir: str | os.PathLike) -> dict[str, Path]:
         src_dir.mkdir(exist_ok=True)
         script = src_dir / f"{module}.py"
         script.write_text(text)
-        paths[key] = Path(FmuBuilder.build_FMU(script, dest=out, canGetAndSetFMUstate=True))
+        # out of process: after a pythonfmu FMU was loaded here, an in-process build zips no binaries
+        paths[key] = run_fmu_builder(script, out, options={"canGetAndSetFMUstate": True})
     return paths
