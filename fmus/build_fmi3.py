@@ -10,16 +10,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
-import subprocess
-import sys
 import tempfile
 import zipfile
 from pathlib import Path
 
 from cosim.errors import FMUError
-from fmus.build import UNIT_EXPONENTS, _physics_files, source_digest
+from fmus.build import UNIT_EXPONENTS, _physics_files, run_fmu_builder, source_digest
 from fmus.params import parameter_table
 from fmus.physics.interface import INPUTS, OUTPUTS
 
@@ -38,34 +35,6 @@ def source_digest3() -> str:
         h.update(f.read_bytes())
     h.update(json.dumps(parameter_table(), sort_keys=True).encode())
     return h.hexdigest()
-
-
-_BUILD_CHILD = """
-import json, sys
-from pythonfmu3 import FmuBuilder
-a = json.loads(sys.argv[1])
-print("BUILT", FmuBuilder.build_FMU(a["script"], dest=a["dest"], project_files=a["files"], **a["options"]))
-"""
-
-
-def _run_pythonfmu3(script: Path, out: Path, files: list[Path], final: Path) -> Path:
-    """Run pythonfmu3's builder in a child process (as fmus.build does for pythonfmu).
-
-    In-process it is unsafe once a pythonfmu3 FMU has been loaded: the FMU puts its own copy
-    of the package (without the binaries) first on sys.path, and the builder imports and
-    instantiates the slave, whose module and physics imports would then shadow the FMU's.
-    """
-    args = {"script": str(script), "dest": str(out), "files": [str(f) for f in files],
-            "options": {"canGetAndSetFMUState": True, "canSerializeFMUState": True,
-                        "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}}
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    proc = subprocess.run([sys.executable, "-c", _BUILD_CHILD, json.dumps(args)], capture_output=True,
-                          text=True, env=env, cwd=str(script.parent), timeout=600)
-    built = [ln[6:] for ln in proc.stdout.splitlines() if ln.startswith("BUILT ")]
-    if proc.returncode != 0 or not built or not Path(built[-1]).exists():
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
-        raise FMUError(f"building {final} failed: " + " | ".join(tail), path=str(final))
-    return Path(built[-1])
 
 
 def _unit_exponents() -> dict[str, dict[str, int]]:
@@ -102,7 +71,11 @@ def build_fmu3(out_dir: str | Path, *, force: bool = True) -> Path:
         (stage / "manifest.json").write_text(json.dumps(manifest, indent=1))
         (stage / "requirements.txt").write_text(_RUNTIME_REQUIREMENTS)
         out = stage / "out"
-        built = _run_pythonfmu3(script, out, [stage / pkg, stage / "manifest.json", stage / "requirements.txt"], dest)
+        built = run_fmu_builder(script, out, files=(stage / pkg, stage / "manifest.json", stage / "requirements.txt"),
+                                options={"canGetAndSetFMUState": True, "canSerializeFMUState": True,
+                                         "canHandleVariableCommunicationStepSize": True,
+                                         "needsExecutionTool": False},
+                                package="pythonfmu3", final=dest)
         shutil.copy2(built, dest)
     with zipfile.ZipFile(dest) as z:
         if f"binaries/x86_64-linux/{FMU3_NAME}.so" not in z.namelist():  # FMI 3.0 platform tuple

@@ -22,6 +22,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from cosim.errors import FMUError
+from fmus.build import run_fmu_builder
 from cosim.fmu_units import DIM_NAMES, KNOWN_UNITS
 
 __all__ = ["build_chassis_fmu", "build_chassis_fmu_isolated", "CHASSIS_FMU_NAME", "chassis_config"]
@@ -59,40 +60,15 @@ def build_chassis_fmu(out_dir: str | Path, *, params: Any, road: Any, track: str
         script = stage / f"chassis_slave_{digest}.py"
         shutil.copy2(_SLAVE, script)
         (stage / "chassis_config.json").write_text(json.dumps(config, indent=1))
-        built = _run_pythonfmu(script, stage / "out", [stage / "chassis_config.json"], dest)
+        built = run_fmu_builder(script, stage / "out", files=(stage / "chassis_config.json",),
+                                options={"canGetAndSetFMUstate": True, "canSerializeFMUstate": False,
+                                         "canHandleVariableCommunicationStepSize": True,
+                                         "needsExecutionTool": False}, final=dest)
         _complete(built, dest, config)
     with zipfile.ZipFile(dest) as z:
         if f"binaries/linux64/{CHASSIS_FMU_NAME}.so" not in z.namelist():
             raise FMUError(f"{dest}: built without binaries/linux64/{CHASSIS_FMU_NAME}.so", path=str(dest))
     return dest
-
-
-_BUILD_CHILD = """
-import json, sys
-from pythonfmu.builder import FmuBuilder
-a = json.loads(sys.argv[1])
-print("BUILT", FmuBuilder.build_FMU(a["script"], dest=a["dest"], project_files=a["files"], **a["options"]))
-"""
-
-
-def _run_pythonfmu(script: Path, out: Path, files: list[Path], final: Path) -> Path:
-    """pythonfmu's builder in a child process: in-process, after any pythonfmu FMU was loaded, it
-    imports the FMU's bundled copy of pythonfmu (no binaries) and zips an FMU without them, and
-    the slave it imports would shadow a loaded FMU's (the fmus.build trap)."""
-    import os
-    import subprocess
-
-    args = {"script": str(script), "dest": str(out), "files": [str(f) for f in files],
-            "options": {"canGetAndSetFMUstate": True, "canSerializeFMUstate": False,
-                        "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}}
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    proc = subprocess.run([sys.executable, "-c", _BUILD_CHILD, json.dumps(args)], capture_output=True, text=True,
-                          env=env, cwd=str(script.parent), timeout=600)
-    built = [ln[6:] for ln in proc.stdout.splitlines() if ln.startswith("BUILT ")]
-    if proc.returncode != 0 or not built or not Path(built[-1]).exists():
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
-        raise FMUError(f"building {final} failed: " + " | ".join(tail), path=str(final))
-    return Path(built[-1])
 
 
 def build_chassis_fmu_isolated(out_dir: str | Path, *, params: Any, road: Any, track: str = "band") -> Path:

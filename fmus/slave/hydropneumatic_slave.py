@@ -50,8 +50,11 @@ def _physics_root() -> Path:
 
 def _import_physics():
     root = str(_physics_root())
-    if root not in sys.path:
-        sys.path.insert(0, root)
+    # first, ahead of the FMU's resources folder (which pythonfmu put first and which holds
+    # a copy of the same package): imported from there, numba would recompile per folder
+    while root in sys.path:
+        sys.path.remove(root)
+    sys.path.insert(0, root)
     pkg = _MANIFEST["physics_package"]
     return (importlib.import_module(pkg + ".circuit"), importlib.import_module(pkg + ".layout"),
             importlib.import_module(pkg + ".interface"))

@@ -26,6 +26,12 @@ def hydro_fmu_dir(hydro_fmu, tmp_path_factory) -> Path:
     shutil.rmtree(d, ignore_errors=True)
 
 
+# Freed instances stay referenced for the whole process: pythonfmu may still call the
+# logger callback held by fmpy's FMU2Slave after fmi2FreeInstance (from the garbage
+# collector); a collected ctypes callback there is a segfault (seen: in a later test's GC).
+_KEEPALIVE: list = []
+
+
 class Instance:
     """A low-level fmpy instance with name lookup; freed without unloading the library."""
 
@@ -54,7 +60,9 @@ class Instance:
         return self.fmu.getReal([self.vr[n] for n in names])
 
     def free(self) -> None:
-        self.fmu.fmi2FreeInstance(self.fmu.component)
+        _KEEPALIVE.append(self.fmu)
+        if not getattr(self, "fatal", False):  # FMI: nothing may be called after fmi2Fatal
+            self.fmu.fmi2FreeInstance(self.fmu.component)
 
 
 @pytest.fixture

@@ -123,12 +123,15 @@ def test_parameters_reach_the_physics(instance):
 
 
 def test_invalid_parameters_fail_initialisation(instance):
+    """pythonfmu turns the slave's exception into fmi2Fatal; the instance is then left
+    alone (freeing a fatal pythonfmu instance crashed a later garbage collection)."""
     from fmpy.fmi1 import FMICallException
 
     inst = instance()
     inst.fmu.enterInitializationMode()
     inst.set(rod_diameter=0.07)
-    with pytest.raises(FMICallException):
+    inst.fatal = True
+    with pytest.raises(FMICallException, match="fatal"):
         inst.fmu.exitInitializationMode()
 
 
