@@ -24,12 +24,13 @@ from cosim.errors import FMUError
 from fmus.params import parameter_table
 from fmus.physics.interface import INPUTS, OUTPUTS
 
-__all__ = ["build_fmu", "run_fmu_builder", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
+__all__ = ["build_fmu", "run_fmu_builder", "stage_physics", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
 
 FMU_NAME = "hydropneumatic"
 _HERE = Path(__file__).resolve().parent
 _PHYSICS = _HERE / "physics"
 _SLAVE = _HERE / "slave" / "hydropneumatic_slave.py"
+_LOADER = _HERE / "slave" / "physics_loader.py"
 _RUNTIME_REQUIREMENTS = "numpy\nnumba\n"
 
 # SI base-unit exponents of every unit the FMU declares (FMI 2.0 UnitDefinitions)
@@ -54,10 +55,23 @@ def _physics_files() -> list[Path]:
     return sorted(p for p in _PHYSICS.glob("*.py"))
 
 
+def stage_physics(stage: Path, pkg: str) -> tuple[list[Path], str]:
+    """Copy the physics package (as pkg) and its loader into a build's staging folder.
+
+    Returns (project files to bundle, the loader's module name for the manifest).
+    """
+    (stage / pkg).mkdir()
+    for f in _physics_files():
+        shutil.copy2(f, stage / pkg / f.name)
+    loader = f"{pkg}_loader"
+    shutil.copy2(_LOADER, stage / f"{loader}.py")
+    return [stage / pkg, stage / f"{loader}.py"], loader
+
+
 def source_digest() -> str:
     """Hash of everything that defines the FMU's behaviour (physics, slave, parameters)."""
     h = hashlib.sha256()
-    for f in [*_physics_files(), _SLAVE]:
+    for f in [*_physics_files(), _SLAVE, _LOADER]:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     h.update(json.dumps(parameter_table(), sort_keys=True).encode())
@@ -82,14 +96,13 @@ def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
         stage = Path(tmp)
         script = stage / f"hydropneumatic_slave_{digest[:12]}.py"
         shutil.copy2(_SLAVE, script)
-        (stage / pkg).mkdir()
-        for f in _physics_files():
-            shutil.copy2(f, stage / pkg / f.name)
-        manifest = {"physics_package": pkg, "digest": digest, "parameters": parameter_table()}
+        files, loader = stage_physics(stage, pkg)
+        manifest = {"physics_package": pkg, "loader_module": loader, "digest": digest,
+                    "parameters": parameter_table()}
         (stage / "manifest.json").write_text(json.dumps(manifest, indent=1))
         (stage / "requirements.txt").write_text(_RUNTIME_REQUIREMENTS)
         tmp_fmu = stage / "out" / f"{FMU_NAME}.fmu"
-        run_fmu_builder(script, tmp_fmu, files=(stage / pkg, stage / "manifest.json", stage / "requirements.txt"),
+        run_fmu_builder(script, tmp_fmu, files=(*files, stage / "manifest.json", stage / "requirements.txt"),
                         options={"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
                                  "canHandleVariableCommunicationStepSize": True,
                                  "needsExecutionTool": False}, final=dest)

@@ -16,7 +16,7 @@ import zipfile
 from pathlib import Path
 
 from cosim.errors import FMUError
-from fmus.build import UNIT_EXPONENTS, _physics_files, run_fmu_builder, source_digest
+from fmus.build import _LOADER, UNIT_EXPONENTS, _physics_files, run_fmu_builder, source_digest, stage_physics
 from fmus.params import parameter_table
 from fmus.physics.interface import INPUTS, OUTPUTS
 
@@ -30,7 +30,7 @@ _RUNTIME_REQUIREMENTS = "numpy\nnumba\n"
 def source_digest3() -> str:
     """Hash of everything that defines the FMI 3.0 FMU (physics, slave, parameters)."""
     h = hashlib.sha256()
-    for f in [*_physics_files(), _SLAVE3]:
+    for f in [*_physics_files(), _LOADER, _SLAVE3]:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     h.update(json.dumps(parameter_table(), sort_keys=True).encode())
@@ -63,15 +63,14 @@ def build_fmu3(out_dir: str | Path, *, force: bool = True) -> Path:
         # a unique module name: FMUs in one process share sys.modules (fmi-notes)
         script = stage / f"hydropneumatic3_slave_{digest[:12]}.py"
         shutil.copy2(_SLAVE3, script)
-        (stage / pkg).mkdir()
-        for f in _physics_files():
-            shutil.copy2(f, stage / pkg / f.name)
-        manifest = {"physics_package": pkg, "digest": digest, "parameters": parameter_table(),
+        files, loader = stage_physics(stage, pkg)
+        manifest = {"physics_package": pkg, "loader_module": loader, "digest": digest,
+                    "parameters": parameter_table(),
                     "unit_exponents": _unit_exponents(), "model_identifier": FMU3_NAME}
         (stage / "manifest.json").write_text(json.dumps(manifest, indent=1))
         (stage / "requirements.txt").write_text(_RUNTIME_REQUIREMENTS)
         out = stage / "out"
-        built = run_fmu_builder(script, out, files=(stage / pkg, stage / "manifest.json", stage / "requirements.txt"),
+        built = run_fmu_builder(script, out, files=(*files, stage / "manifest.json", stage / "requirements.txt"),
                                 options={"canGetAndSetFMUState": True, "canSerializeFMUState": True,
                                          "canHandleVariableCommunicationStepSize": True,
                                          "needsExecutionTool": False},

@@ -10,10 +10,6 @@ from __future__ import annotations
 
 import importlib
 import json
-import os
-import shutil
-import sys
-import threading
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -23,63 +19,8 @@ _HERE = Path(__file__).resolve().parent
 _MANIFEST = json.loads((_HERE / "manifest.json").read_text())
 
 
-def _physics_root() -> Path:
-    """Folder to import the physics from: a stable per-user copy so numba's cache is reused.
-
-    numba keys its on-disk cache on the source file's path; fmpy extracts every FMU
-    instance to a new temporary folder, which would recompile the kernels (seconds) per
-    instantiation. The package name carries a content hash, so the copy never goes stale.
-    """
-    pkg = _MANIFEST["physics_package"]
-    root = Path(os.environ.get("HYDROPNEUMATIC_FMU_CACHE", Path.home() / ".cache" / "hydropneumatic-fmu"))
-    try:
-        dst = root / pkg
-        if not (dst / "__init__.py").exists():
-            root.mkdir(parents=True, exist_ok=True)
-            tmp = root / f".{pkg}.{os.getpid()}.tmp"
-            shutil.rmtree(tmp, ignore_errors=True)
-            shutil.copytree(_HERE / pkg, tmp)
-            try:
-                os.replace(tmp, dst)
-            except OSError:  # another process won the race: its copy is identical
-                shutil.rmtree(tmp, ignore_errors=True)
-        return root
-    except OSError:
-        return _HERE
-
-
-def _import_physics():
-    root = str(_physics_root())
-    # first, ahead of the FMU's resources folder (which pythonfmu put first and which holds
-    # a copy of the same package): imported from there, numba would recompile per folder
-    while root in sys.path:
-        sys.path.remove(root)
-    sys.path.insert(0, root)
-    pkg = _MANIFEST["physics_package"]
-    return (importlib.import_module(pkg + ".circuit"), importlib.import_module(pkg + ".layout"),
-            importlib.import_module(pkg + ".interface"))
-
-
-_circuit_mod, L, _interface = _import_physics()
-
-
-def _warm_kernels() -> None:
-    import numpy as np
-
-    c = _circuit_mod.Circuit(np.array([p["default"] for p in _MANIFEST["parameters"]]))
-    c.initialize()
-    c.step(1e-3)
-    c.outputs()
-
-
-# Load (or compile) the numba kernels now, on a plain Python thread. Loaded for the first
-# time from inside pythonfmu's C++ call, they left the heap corrupted at process exit in
-# about 1 run in 3 ("corrupted double-linked list" in libgfortran's atexit); warmed on
-# their own thread, 0 of 16 (see the FMU's closing note). It also moves numba's load or
-# compile time into instantiation, where a sweep expects to pay it.
-_warm = threading.Thread(target=_warm_kernels, name="hydropneumatic-warm")
-_warm.start()
-_warm.join()
+# the bundled loader: shared with the FMI 3.0 slave, named per physics build (sys.modules)
+_circuit_mod, L, _interface = importlib.import_module(_MANIFEST["loader_module"]).load(_HERE, _MANIFEST)
 
 
 class Hydropneumatic(Fmi2Slave):

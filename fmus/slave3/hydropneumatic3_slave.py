@@ -11,10 +11,6 @@ from __future__ import annotations
 
 import importlib
 import json
-import os
-import shutil
-import sys
-import threading
 from pathlib import Path
 
 from pythonfmu3 import (Boolean, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3StepResult, Fmi3Variability, Float64,
@@ -26,56 +22,8 @@ _HERE = Path(__file__).resolve().parent
 _MANIFEST = json.loads((_HERE / "manifest.json").read_text())
 
 
-def _physics_root() -> Path:
-    """A stable per-user copy of the physics so numba's on-disk cache is reused (see the FMI 2.0 slave)."""
-    pkg = _MANIFEST["physics_package"]
-    root = Path(os.environ.get("HYDROPNEUMATIC_FMU_CACHE", Path.home() / ".cache" / "hydropneumatic-fmu"))
-    try:
-        dst = root / pkg
-        if not (dst / "__init__.py").exists():
-            root.mkdir(parents=True, exist_ok=True)
-            tmp = root / f".{pkg}.{os.getpid()}.tmp3"
-            shutil.rmtree(tmp, ignore_errors=True)
-            shutil.copytree(_HERE / pkg, tmp)
-            try:
-                os.replace(tmp, dst)
-            except OSError:  # another process won the race: its copy is identical
-                shutil.rmtree(tmp, ignore_errors=True)
-        return root
-    except OSError:
-        return _HERE
-
-
-def _import_physics():
-    root = str(_physics_root())
-    # first on sys.path even if already there: a builder's or the FMU's resources folder
-    # (also holding the package) ahead of it would be a fresh path for numba's cache,
-    # i.e. a recompile of every kernel (~30 s, measured)
-    while root in sys.path:
-        sys.path.remove(root)
-    sys.path.insert(0, root)
-    pkg = _MANIFEST["physics_package"]
-    return (importlib.import_module(pkg + ".circuit"), importlib.import_module(pkg + ".layout"),
-            importlib.import_module(pkg + ".interface"))
-
-
-_circuit_mod, L, _interface = _import_physics()
-
-
-def _warm_kernels() -> None:
-    import numpy as np
-
-    c = _circuit_mod.Circuit(np.array([p["default"] for p in _MANIFEST["parameters"]]))
-    c.initialize()
-    c.step(1e-3)
-    c.outputs()
-
-
-# numba kernels loaded on a plain Python thread, not from inside the FMU's C++ call
-# (the FMI 2.0 slave's measured heap corruption at exit otherwise)
-_warm = threading.Thread(target=_warm_kernels, name="hydropneumatic3-warm")
-_warm.start()
-_warm.join()
+# the bundled loader shared with the FMI 2.0 slave (physics from a stable copy, kernels warmed)
+_circuit_mod, L, _interface = importlib.import_module(_MANIFEST["loader_module"]).load(_HERE, _MANIFEST)
 
 
 class Hydropneumatic3(Fmi3Slave):
