@@ -110,8 +110,7 @@ def _node_scale(k, par, xs):
 
 @njit(cache=True)
 def _branch_ends(b):
-    if b < L.N_CYL:
-        return b, L.NODE_LINE
+    """(first, second) node of a non-pipe branch b (pipes are eliminated per chamber)."""
     if b == L.BR_VALVE_A:
         return L.NODE_PUMP, L.NODE_LINE
     if b == L.BR_VALVE_B:
@@ -129,13 +128,8 @@ def _branch_ends(b):
 
 @njit(cache=True)
 def _branch_flow(b, dp, par, valve):
-    """Flow (m3/s, first -> second node) and dq/d(dp) of branch b at pressure drop dp."""
+    """Flow (m3/s, first -> second node) and dq/d(dp) of a non-pipe branch b at drop dp."""
     rho = par[L.P_OIL_DENSITY]
-    if b < L.N_CYL:
-        return C.pipe_flow(dp, rho, par[L.P_OIL_VISCOSITY], par[L.P_PIPE_DIAMETER],
-                           par[L.P_PIPE_LENGTH], par[L.P_PIPE_LOSS_OUTFLOW],
-                           par[L.P_PIPE_LOSS_INFLOW], par[L.P_REYNOLDS_CRITICAL],
-                           par[L.P_REYNOLDS_BLEND])
     if b == L.BR_RELIEF:
         p_crack = par[L.P_RELIEF_PRESSURE]
         return C.relief_flow(dp, p_crack, par[L.P_RELIEF_GAIN], 0.01 * p_crack)

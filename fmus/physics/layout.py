@@ -90,11 +90,6 @@ NODE_ACC_B = N_CYL + 4
 N_NODES = N_CYL + 5
 TANK = -1               # boundary at tank pressure, not an unknown
 
-KIND_CHAMBER = 0
-KIND_VOLUME = 1
-KIND_TENSION = 2
-KIND_ACCUMULATOR = 3
-
 # --- branches (flow paths between nodes) -------------------------------------------
 BR_VALVE_A = N_CYL      # pipes are branches 0..N_CYL-1 (chamber -> line)
 BR_VALVE_B = N_CYL + 1
@@ -104,10 +99,6 @@ BR_RELIEF = N_CYL + 4
 BR_ACC_A = N_CYL + 5
 BR_ACC_B = N_CYL + 6
 N_BRANCHES = N_CYL + 7
-
-BRANCH_PIPE = 0
-BRANCH_ORIFICE = 1
-BRANCH_RELIEF = 2
 
 # --- state ------------------------------------------------------------------------
 ST_S = 0                        # oil amount per node (m3 at tank pressure), N_NODES slots
