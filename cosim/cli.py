@@ -13,7 +13,7 @@ import sys
 
 from cosim.errors import CosimError
 
-__all__ = ["main", "COMMAND_MODULES"]
+__all__ = ["main", "entry", "COMMAND_MODULES"]
 
 # Add a module here when its command lands; order is the order in `cosim --help`.
 COMMAND_MODULES = [
@@ -49,5 +49,24 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """Console-script entry: run main, then leave without the native exit handlers.
+
+    A process that loaded pythonfmu FMUs (never unloaded) was seen to abort at exit with
+    heap corruption in a shared library's exit handler after a successful run, turning
+    exit code 0 into 134. Everything is written and flushed by then, so leave with
+    os._exit and the command's own exit code.
+    """
+    import os
+
+    code = main()
+    fmu_units = sys.modules.get("cosim.units.fmu")
+    if fmu_units is not None:  # its atexit cleanup would not run: remove extraction folders
+        fmu_units._cleanup()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
