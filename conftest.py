@@ -1,11 +1,13 @@
-"""Session-wide test settings.
+"""Session-wide test settings (at the repository root: a conftest in tests/ would put tests/
+on sys.path, where tests/chassis, tests/cosim and tests/fmus shadow the real packages).
 
 The test process loads many FMUs (pythonfmu FMI 2.0 and 3.0, the chassis FMU, C FMUs,
 ecospy) and never unloads them (fmi-notes: dlclose is unsafe). Seen on a fresh clone: all
 tests passed, then the interpreter aborted at exit ("corrupted double-linked list" in a
 shared library's exit handler), turning a green run into exit code 134. The process
 therefore leaves with os._exit once pytest has reported, skipping the native exit
-handlers; the exit status is pytest's own.
+handlers; the exit status is pytest's own. Set COSIM_TESTS_NATIVE_EXIT=1 to exit normally
+(to hunt the corruption).
 """
 from __future__ import annotations
 
@@ -24,7 +26,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
-    if _EXIT_STATUS:
+    if _EXIT_STATUS and not os.environ.get("COSIM_TESTS_NATIVE_EXIT"):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(_EXIT_STATUS[-1])
