@@ -20,10 +20,11 @@ _MANIFEST = json.loads((_HERE / "manifest.json").read_text())
 
 
 # the bundled loader: shared with the FMI 3.0 slave, named per physics build (sys.modules)
-_circuit_mod, L, _interface = importlib.import_module(_MANIFEST["loader_module"]).load(_HERE, _MANIFEST)
+_loader = importlib.import_module(_MANIFEST["loader_module"])
+_circuit_mod, L, _interface = _loader.load(_HERE, _MANIFEST)
 
 
-class Hydropneumatic(Fmi2Slave):
+class Hydropneumatic(_loader.CircuitAccess, Fmi2Slave):
     """Six-cylinder hydropneumatic suspension circuit of the half-vehicle (Qin et al. 2021)."""
 
     author = "hydrocosim"
@@ -35,7 +36,7 @@ class Hydropneumatic(Fmi2Slave):
         self.modelName = "hydropneumatic"
         import numpy as np
 
-        self._np = np
+        self._manifest = _MANIFEST
         defaults = np.array([p["default"] for p in _MANIFEST["parameters"]], dtype=np.float64)
         self.circuit = _circuit_mod.Circuit(defaults)
         self._initialized = False
@@ -57,30 +58,6 @@ class Hydropneumatic(Fmi2Slave):
             getter=self._precharge_volume))
         self._register_inputs()
         self._register_outputs()
-
-    # -- variable plumbing ----------------------------------------------------------
-    def _par_getter(self, i, kind=float):
-        return lambda: kind(self.circuit.par[i])
-
-    def _par_setter(self, i):
-        def setter(value):
-            if not self._initialized:
-                self.circuit.par[i] = float(value)
-        return setter
-
-    def _precharge_volume(self):
-        par = self.circuit.par
-        bore = par[L.P_BORE_DIAMETER]
-        return float(0.7853981633974483 * bore * bore * par[L.P_GAS_CHAMBER_LENGTH])
-
-    def _in_getter(self, idx, kind=float):
-        return lambda: kind(self.circuit.inputs[idx])
-
-    def _in_setter(self, idx):
-        return lambda value: self.circuit.set_input(idx, float(value))
-
-    def _out_getter(self, idx, kind=float):
-        return lambda: kind(self.circuit.outputs()[idx])
 
     def _register_inputs(self):
         for port in _interface.INPUTS:
@@ -109,7 +86,7 @@ class Hydropneumatic(Fmi2Slave):
 
     # -- FMI life cycle -------------------------------------------------------------
     def exit_initialization_mode(self):
-        problems = _check_parameters(self.circuit.par, L)
+        problems = self._parameter_problems(_interface)
         if problems:
             msg = "invalid parameters: " + "; ".join(problems)
             self.log(msg, Fmi2Status.error)
@@ -124,33 +101,3 @@ class Hydropneumatic(Fmi2Slave):
             self.log(f"t = {current_time + step_size:.6g} s: {exc}", Fmi2Status.discard)
             return False
         return True
-
-    # -- state: the whole internal state, not only registered variables -----------------
-    def _get_fmu_state(self):
-        c = self.circuit
-        return {"state": c.state.tolist(), "inputs": c.inputs.tolist(), "par": c.par.tolist(),
-                "initialized": self._initialized}
-
-    def _set_fmu_state(self, state):
-        np = self._np
-        c = self.circuit
-        c.par[:] = np.asarray(state["par"], dtype=np.float64)
-        c.inputs[:] = np.asarray(state["inputs"], dtype=np.float64)
-        c.set_state(np.asarray(state["state"], dtype=np.float64))
-        self._initialized = bool(state["initialized"])
-
-
-def _check_parameters(par, layout):
-    """Bounds from the manifest (the pydantic model's) plus the physics' consistency rules."""
-    problems = []
-    for i, p in enumerate(_MANIFEST["parameters"]):
-        v = par[i]
-        if not (v == v) or v in (float("inf"), float("-inf")):
-            problems.append(f"{p['name']} = {v} is not finite")
-        elif "gt" in p and not v > p["gt"]:
-            problems.append(f"{p['name']} = {v} must be > {p['gt']}")
-        elif "ge" in p and not v >= p["ge"]:
-            problems.append(f"{p['name']} = {v} must be >= {p['ge']}")
-        elif "le" in p and not v <= p["le"]:
-            problems.append(f"{p['name']} = {v} must be <= {p['le']}")
-    return problems + _interface.consistency_problems(par)

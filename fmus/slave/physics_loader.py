@@ -12,7 +12,7 @@ import sys
 import threading
 from pathlib import Path
 
-__all__ = ["load"]
+__all__ = ["load", "CircuitAccess"]
 
 
 def _physics_root(here: Path, pkg: str) -> Path:
@@ -70,3 +70,65 @@ def load(here: Path, manifest: dict):
     t.start()
     t.join()
     return mods
+
+
+class CircuitAccess:
+    """What both slaves share: variable accessors on ``self.circuit``, the parameter check
+    and the whole-state save/restore. A slave mixes it in before its pythonfmu base class
+    and sets ``self.circuit`` (a physics Circuit), ``self._initialized`` and ``self._manifest``.
+    """
+
+    def _par_getter(self, i, kind=float):
+        return lambda: kind(self.circuit.par[i])
+
+    def _par_setter(self, i):
+        def setter(value):
+            if not self._initialized:  # parameters are fixed after initialisation
+                self.circuit.par[i] = float(value)
+        return setter
+
+    def _precharge_volume(self):
+        """V0 = A1 L (m3) from the current parameters."""
+        par, names = self.circuit.par, [p["name"] for p in self._manifest["parameters"]]
+        bore = par[names.index("bore_diameter")]
+        return float(0.7853981633974483 * bore * bore * par[names.index("gas_chamber_length")])
+
+    def _in_getter(self, idx, kind=float):
+        return lambda: kind(self.circuit.inputs[idx])
+
+    def _in_setter(self, idx):
+        return lambda value: self.circuit.set_input(idx, float(value))
+
+    def _out_getter(self, idx, kind=float):
+        return lambda: kind(self.circuit.outputs()[idx])
+
+    def _parameter_problems(self, interface):
+        """Bounds from the manifest (the pydantic model's) plus the physics' consistency rules."""
+        par = self.circuit.par
+        problems = []
+        for i, p in enumerate(self._manifest["parameters"]):
+            v = par[i]
+            if not (v == v) or v in (float("inf"), float("-inf")):
+                problems.append(f"{p['name']} = {v} is not finite")
+            elif "gt" in p and not v > p["gt"]:
+                problems.append(f"{p['name']} = {v} must be > {p['gt']}")
+            elif "ge" in p and not v >= p["ge"]:
+                problems.append(f"{p['name']} = {v} must be >= {p['ge']}")
+            elif "le" in p and not v <= p["le"]:
+                problems.append(f"{p['name']} = {v} must be <= {p['le']}")
+        return problems + interface.consistency_problems(par)
+
+    # the whole internal state, not only registered variables (pythonfmu's default)
+    def _get_fmu_state(self):
+        c = self.circuit
+        return {"state": c.state.tolist(), "inputs": c.inputs.tolist(), "par": c.par.tolist(),
+                "initialized": self._initialized}
+
+    def _set_fmu_state(self, state):
+        import numpy as np
+
+        c = self.circuit
+        c.par[:] = np.asarray(state["par"], dtype=np.float64)
+        c.inputs[:] = np.asarray(state["inputs"], dtype=np.float64)
+        c.set_state(np.asarray(state["state"], dtype=np.float64))
+        self._initialized = bool(state["initialized"])

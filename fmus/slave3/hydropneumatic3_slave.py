@@ -23,10 +23,11 @@ _MANIFEST = json.loads((_HERE / "manifest.json").read_text())
 
 
 # the bundled loader shared with the FMI 2.0 slave (physics from a stable copy, kernels warmed)
-_circuit_mod, L, _interface = importlib.import_module(_MANIFEST["loader_module"]).load(_HERE, _MANIFEST)
+_loader = importlib.import_module(_MANIFEST["loader_module"])
+_circuit_mod, L, _interface = _loader.load(_HERE, _MANIFEST)
 
 
-class Hydropneumatic3(Fmi3Slave):
+class Hydropneumatic3(_loader.CircuitAccess, Fmi3Slave):
     """Six-cylinder hydropneumatic suspension circuit of the half-vehicle (Qin et al. 2021), FMI 3.0."""
 
     def __init__(self, **kwargs):
@@ -37,7 +38,7 @@ class Hydropneumatic3(Fmi3Slave):
         self.author = "hydrocosim"
         self.description = ("Hydropneumatic suspension circuit: six gas-spring cylinders with damping pipes, "
                             "LuGre seal friction and end stops, valves A-D, accumulators, pump, tension cylinder")
-        self._np = np
+        self._manifest = _MANIFEST
         self.circuit = _circuit_mod.Circuit(np.array([p["default"] for p in _MANIFEST["parameters"]], dtype=np.float64))
         self._initialized = False
         self.time = 0.0
@@ -80,33 +81,9 @@ class Hydropneumatic3(Fmi3Slave):
                     port.name, causality=Fmi3Causality.output, variability=Fmi3Variability.continuous,
                     description=port.description, unit=port.unit or None, getter=self._out_getter(port.index)))
 
-    # -- variable plumbing ----------------------------------------------------------
-    def _par_getter(self, i, kind=float):
-        return lambda: kind(self.circuit.par[i])
-
-    def _par_setter(self, i):
-        def setter(value):
-            if not self._initialized:
-                self.circuit.par[i] = float(value)
-        return setter
-
-    def _precharge_volume(self):
-        par = self.circuit.par
-        bore = par[L.P_BORE_DIAMETER]
-        return float(0.7853981633974483 * bore * bore * par[L.P_GAS_CHAMBER_LENGTH])
-
-    def _in_getter(self, idx, kind=float):
-        return lambda: kind(self.circuit.inputs[idx])
-
-    def _in_setter(self, idx):
-        return lambda value: self.circuit.set_input(idx, float(value))
-
-    def _out_getter(self, idx, kind=float):
-        return lambda: kind(self.circuit.outputs()[idx])
-
     # -- FMI life cycle -------------------------------------------------------------
     def exit_initialization_mode(self):
-        problems = _check_parameters(self.circuit.par)
+        problems = self._parameter_problems(_interface)
         if problems:
             msg = "invalid parameters: " + "; ".join(problems)
             self.log(msg, Fmi3Status.error)
@@ -123,33 +100,10 @@ class Hydropneumatic3(Fmi3Slave):
         self.time = current_time + step_size
         return Fmi3StepResult()
 
-    # -- state: the whole internal state, not only registered variables -----------------
+    # -- state: the shared whole-state dict plus FMI 3.0's time -------------------------
     def _get_fmu_state(self):
-        c = self.circuit
-        return {"state": c.state.tolist(), "inputs": c.inputs.tolist(), "par": c.par.tolist(),
-                "initialized": self._initialized, "time": self.time}
+        return dict(super()._get_fmu_state(), time=self.time)
 
     def _set_fmu_state(self, state):
-        np = self._np
-        c = self.circuit
-        c.par[:] = np.asarray(state["par"], dtype=np.float64)
-        c.inputs[:] = np.asarray(state["inputs"], dtype=np.float64)
-        c.set_state(np.asarray(state["state"], dtype=np.float64))
-        self._initialized = bool(state["initialized"])
+        super()._set_fmu_state(state)
         self.time = float(state["time"])
-
-
-def _check_parameters(par):
-    """Bounds from the manifest (the pydantic model's) plus the physics' consistency rules."""
-    problems = []
-    for i, p in enumerate(_MANIFEST["parameters"]):
-        v = par[i]
-        if not (v == v) or v in (float("inf"), float("-inf")):
-            problems.append(f"{p['name']} = {v} is not finite")
-        elif "gt" in p and not v > p["gt"]:
-            problems.append(f"{p['name']} = {v} must be > {p['gt']}")
-        elif "ge" in p and not v >= p["ge"]:
-            problems.append(f"{p['name']} = {v} must be >= {p['ge']}")
-        elif "le" in p and not v <= p["le"]:
-            problems.append(f"{p['name']} = {v} must be <= {p['le']}")
-    return problems + _interface.consistency_problems(par)
