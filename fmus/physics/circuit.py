@@ -18,7 +18,11 @@ its pressure is a monotone function P(s) (compressible oil with a cavitation flo
 accumulator's gas law). Backward Euler on ``s`` with every branch flow evaluated at the
 new pressures is L-stable, conserves oil to the Newton tolerance (flows cancel pairwise)
 and tends to the incompressible quasi-static solution when the macro step is far longer
-than the chambers' time constants, so any macro step from 1e-4 to 1e-2 s is safe. LuGre
+than the chambers' time constants, so any macro step from 1e-4 to 1e-2 s is safe. The
+six chambers are eliminated for a given line pressure (each a monotone scalar equation in
+its pipe flow, solved by safeguarded Newton), so the coupled Newton has only the five
+other nodes as unknowns. Gas: polytropic, or with gas_heat_transfer a temperature state
+per cylinder updated exactly (adiabatic part, then relaxation to the wall). LuGre
 bristles use their exact exponential update; valve openings move linearly over
 ``valve_opening_time``. Within a step the cylinders follow x(t) = x + v (t - t0) (the
 first-order hold the displacement/velocity inputs define).
