@@ -24,7 +24,7 @@ from cosim.errors import FMUError
 from fmus.params import parameter_table
 from fmus.physics.interface import INPUTS, OUTPUTS
 
-__all__ = ["build_fmu", "run_fmu_builder", "stage_physics", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
+__all__ = ["build_fmu", "run_fmu_builder", "stage_physics", "rewrite_model_description", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
 
 FMU_NAME = "hydropneumatic"
 _HERE = Path(__file__).resolve().parent
@@ -106,7 +106,7 @@ def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
                         options={"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
                                  "canHandleVariableCommunicationStepSize": True,
                                  "needsExecutionTool": False}, final=dest)
-        _rewrite_model_description(tmp_fmu, dest)
+        rewrite_model_description(tmp_fmu, dest, _complete_model_description)
     with zipfile.ZipFile(dest) as z:
         if f"binaries/linux64/{FMU_NAME}.so" not in z.namelist():
             raise FMUError(f"{dest}: built without binaries/linux64/{FMU_NAME}.so "
@@ -149,11 +149,11 @@ def run_fmu_builder(script: str | Path, dest: str | Path, *, files: tuple = (), 
     return Path(built[-1])
 
 
-def _rewrite_model_description(src: Path, dest: Path) -> None:
-    """Copy the FMU, replacing its modelDescription.xml with the completed one."""
+def rewrite_model_description(src: Path, dest: Path, transform) -> None:
+    """Copy the FMU src to dest with transform(modelDescription.xml bytes) -> bytes applied
+    (and without compiled .pyc files); written to a part file, then moved into place."""
     with zipfile.ZipFile(src) as zin:
-        xml = zin.read("modelDescription.xml")
-        fixed = _complete_model_description(xml)
+        fixed = transform(zin.read("modelDescription.xml"))
         tmp = dest.with_suffix(".fmu.part")
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
             for item in zin.infolist():

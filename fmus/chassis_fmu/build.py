@@ -22,7 +22,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from cosim.errors import FMUError
-from fmus.build import run_fmu_builder
+from fmus.build import rewrite_model_description, run_fmu_builder
 from cosim.fmu_units import DIM_NAMES, KNOWN_UNITS
 
 __all__ = ["build_chassis_fmu", "build_chassis_fmu_isolated", "CHASSIS_FMU_NAME", "chassis_config"]
@@ -99,39 +99,34 @@ def build_chassis_fmu_isolated(out_dir: str | Path, *, params: Any, road: Any, t
 
 def _complete(src: Path, dest: Path, config: dict[str, Any]) -> None:
     """Copy the FMU with units, UnitDefinitions and a full ModelStructure in its description."""
+    rewrite_model_description(src, dest, lambda xml: _completed_description(xml, config))
+
+
+def _completed_description(xml: bytes, config: dict[str, Any]) -> bytes:
     units = {v["name"]: v["unit"] for v in config["variables"]}
-    with zipfile.ZipFile(src) as zin:
-        root = ET.fromstring(zin.read("modelDescription.xml"))
-        variables = root.find("ModelVariables")
-        outputs = []
-        for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):
-            real = sv.find("Real")
-            if real is not None and sv.get("name") in units:
-                real.set("unit", units[sv.get("name")])
-            if sv.get("causality") == "output":
-                outputs.append(i)
-        defs = ET.Element("UnitDefinitions")
-        for u in sorted(set(units.values())):
-            dim, factor, _ = KNOWN_UNITS[u]
-            ET.SubElement(ET.SubElement(defs, "Unit", name=u), "BaseUnit",
-                          {n: str(e) for n, e in zip(DIM_NAMES, dim) if e})
-        root.insert(list(root).index(root.find("CoSimulation")) + 1, defs)
-        old = root.find("ModelStructure")
-        if old is not None:
-            root.remove(old)
-        ms = ET.SubElement(root, "ModelStructure")
-        out_el = ET.SubElement(ms, "Outputs")
-        init_el = ET.SubElement(ms, "InitialUnknowns")
-        for i in outputs:
-            # positions, velocities and accelerations follow from the state: no direct feedthrough
-            ET.SubElement(out_el, "Unknown", index=str(i), dependencies="")
-            ET.SubElement(init_el, "Unknown", index=str(i))
-        xml = minidom.parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
-        tmp = dest.with_suffix(".fmu.part")
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                if item.filename == "modelDescription.xml":
-                    zout.writestr("modelDescription.xml", xml)
-                elif not item.filename.endswith(".pyc"):
-                    zout.writestr(item, zin.read(item.filename))
-    tmp.replace(dest)
+    root = ET.fromstring(xml)
+    variables = root.find("ModelVariables")
+    outputs = []
+    for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        real = sv.find("Real")
+        if real is not None and sv.get("name") in units:
+            real.set("unit", units[sv.get("name")])
+        if sv.get("causality") == "output":
+            outputs.append(i)
+    defs = ET.Element("UnitDefinitions")
+    for u in sorted(set(units.values())):
+        dim, factor, _ = KNOWN_UNITS[u]
+        ET.SubElement(ET.SubElement(defs, "Unit", name=u), "BaseUnit",
+                      {n: str(e) for n, e in zip(DIM_NAMES, dim) if e})
+    root.insert(list(root).index(root.find("CoSimulation")) + 1, defs)
+    old = root.find("ModelStructure")
+    if old is not None:
+        root.remove(old)
+    ms = ET.SubElement(root, "ModelStructure")
+    out_el = ET.SubElement(ms, "Outputs")
+    init_el = ET.SubElement(ms, "InitialUnknowns")
+    for i in outputs:
+        # positions, velocities and accelerations follow from the state: no direct feedthrough
+        ET.SubElement(out_el, "Unknown", index=str(i), dependencies="")
+        ET.SubElement(init_el, "Unknown", index=str(i))
+    return minidom.parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")

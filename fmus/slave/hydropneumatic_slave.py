@@ -86,13 +86,7 @@ class Hydropneumatic(_loader.CircuitAccess, Fmi2Slave):
 
     # -- FMI life cycle -------------------------------------------------------------
     def exit_initialization_mode(self):
-        problems = self._parameter_problems(_interface)
-        if problems:
-            msg = "invalid parameters: " + "; ".join(problems)
-            self.log(msg, Fmi2Status.error)
-            raise ValueError(msg)
-        self.circuit.initialize()
-        self._initialized = True
+        self._initialize_checked(_interface, Fmi2Status.error)
 
     def do_step(self, current_time, step_size):
         try:

@@ -118,6 +118,17 @@ class CircuitAccess:
                 problems.append(f"{p['name']} = {v} must be <= {p['le']}")
         return problems + interface.consistency_problems(par)
 
+    def _initialize_checked(self, interface, error_status):
+        """Check the parameters, then put the circuit at rest; error_status: the FMI
+        version's Error status for the log. Raises ValueError (pythonfmu: fatal) if invalid."""
+        problems = self._parameter_problems(interface)
+        if problems:
+            msg = "invalid parameters: " + "; ".join(problems)
+            self.log(msg, error_status)
+            raise ValueError(msg)
+        self.circuit.initialize()
+        self._initialized = True
+
     # the whole internal state, not only registered variables (pythonfmu's default)
     def _get_fmu_state(self):
         c = self.circuit

@@ -83,13 +83,7 @@ class Hydropneumatic3(_loader.CircuitAccess, Fmi3Slave):
 
     # -- FMI life cycle -------------------------------------------------------------
     def exit_initialization_mode(self):
-        problems = self._parameter_problems(_interface)
-        if problems:
-            msg = "invalid parameters: " + "; ".join(problems)
-            self.log(msg, Fmi3Status.error)
-            raise ValueError(msg)
-        self.circuit.initialize()
-        self._initialized = True
+        self._initialize_checked(_interface, Fmi3Status.error)
 
     def do_step(self, current_time, step_size):
         try:
