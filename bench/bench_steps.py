@@ -9,6 +9,12 @@ and the ratio of the best combination's step to jacobi/constant's (the issue ask
 times are single runs). Usage:
 
     .venv/bin/python bench/bench_steps.py [--scenario FILE] [--end-time 6] [--target-error 0.05]
+        [--fmu-step 2.5e-4] [--set PATH=VALUE ...]
+
+Default: every run's FMU steps on the chassis' 0.25 ms physics grid (hydraulics step_s
+= 2.5e-4, inputs interpolated per sub-step as the extrapolation says), so the study
+measures the coupling error alone, not the FMU's own time step; the target error is
+jacobi/constant's at its smallest step (the chassis step floors it) unless given.
 """
 from __future__ import annotations
 
@@ -25,11 +31,16 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "trapezoid.yaml")
     ap.add_argument("--end-time", type=float, default=6.0)
-    ap.add_argument("--macro-steps", default="2.5e-4,5e-4,1e-3,2e-3")
-    ap.add_argument("--algorithms", default="jacobi,gauss-seidel,iterative")
+    ap.add_argument("--macro-steps", default="2.5e-4,5e-4,1e-3,2.5e-3,5e-3,1e-2")
+    ap.add_argument("--algorithms", default="jacobi,gauss-seidel,linear-implicit")
     ap.add_argument("--extrapolations", default="constant,linear")
     ap.add_argument("--reference", default="gauss-seidel/linear@2.5e-4")
-    ap.add_argument("--target-error", type=float, default=0.05)
+    ap.add_argument("--target-error", type=float, default=None,
+                    help="default: jacobi/constant's error at the smallest macro step")
+    ap.add_argument("--fmu-step", type=float, default=2.5e-4,
+                    help="hydraulics step_s for every run (s); 0 = the scenario's own (one FMU step per macro step)")
+    ap.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                    help="scenario override (YAML value); repeatable")
     args = ap.parse_args()
 
     from cosim.commands.steps import parse_floats, parse_reference
@@ -38,28 +49,48 @@ def main() -> int:
 
     steps = parse_floats(args.macro_steps, "--macro-steps")
     exts = args.extrapolations.split(",")
-    sc = load_scenario(args.scenario).with_overrides({"master.end_time_s": args.end_time})
+    import yaml
+
+    over = {"master.end_time_s": args.end_time}
+    if args.fmu_step > 0:
+        over["units.hydraulics.step_s"] = args.fmu_step
+    for kv in args.set:
+        k, _, v = kv.partition("=")
+        over[k] = yaml.safe_load(v)
+    sc = load_scenario(args.scenario).with_overrides(over)
     ref = parse_reference(args.reference, exts[0])
     res = run_study(sc, macro_steps=steps, algorithms=args.algorithms.split(","), extrapolations=exts,
                     reference=(ref[0], ref[1], ref[2] or min(steps)))
+    if args.target_error is None:
+        base_rows = [r for r in res.rows if (r["algorithm"], r["extrapolation"]) == ("jacobi", "constant")
+                     and r["macro_step_s"] == min(steps)]
+        args.target_error = base_rows[0]["error"] if base_rows and math.isfinite(base_rows[0]["error"]) else 0.05
     best = largest_step_within(res.rows, args.target_error)
     per = {}
     for (alg, ex), h in best.items():
         row = next((r for r in res.rows if (r["algorithm"], r["extrapolation"], r["macro_step_s"]) == (alg, ex, h)), None)
         per[f"{alg}/{ex}"] = {"largest_step_s": None if math.isnan(h) else h,
                               "wall_time_per_step_us": row["wall_time_per_step_us"] if row else None,
+                              "wall_time_s": row["wall_time_s"] if row else None,
                               "error_there": row["error"] if row else None}
     base = best.get(("jacobi", "constant"), math.nan)
     finite = [h for h in best.values() if math.isfinite(h)]
     ratio = (max(finite) / base) if finite and math.isfinite(base) else None
+    # the cheapest combination within the target, and its wall time against jacobi/constant's there
+    within = [(v["wall_time_s"], k) for k, v in per.items() if v["wall_time_s"] is not None]
+    cheapest = min(within)[1] if within else None
+    jc = per.get("jacobi/constant", {}).get("wall_time_s")
 
     def clean(x):
         return None if isinstance(x, float) and not math.isfinite(x) else x
 
     print(json.dumps({
-        "scenario": args.scenario.name, "end_time_s": args.end_time, "reference": res.reference_case,
+        "scenario": args.scenario.name, "end_time_s": args.end_time, "overrides": over,
+        "reference": res.reference_case, "grid_step_s": res.grid_step_s,
         "target_error": args.target_error, "largest_step_within_target": per,
         "best_over_jacobi_constant_step_ratio": ratio,
+        "cheapest_within_target": cheapest,
+        "cheapest_over_jacobi_constant_wall_time_ratio": (per[cheapest]["wall_time_s"] / jc) if cheapest and jc else None,
         "rows": [{k: clean(r[k]) for k in ("algorithm", "extrapolation", "macro_step_s", "error", "ef",
                                            "energy_residual_J", "wall_time_s", "status")} for r in res.rows],
     }, indent=2))

@@ -19,6 +19,12 @@ the hull's x joint (force limit drive_force_max_n); the traction it supplies is 
 the track's ground side by a pitch moment (the band computes the traction exactly each
 step, the chain takes the motor force of the previous step). The chain's sprocket turns
 freely with the chain.
+Input law (optional, set_force_law): over a do_step the seven force inputs may follow
+f_i(t) = f_i + rate_i (t - t_start) + k_i (x_i(t) - x_ref_i) + c_i (v_i(t) - v_ref_i), with
+x_i, v_i cylinder i's displacement/velocity (tension: the idler's), evaluated at every
+physics step (mid-step time); the co-simulation master's linear-implicit coupling sets it
+from the hydraulic model's interface Jacobian. applied_forces() gives the mean force
+actually applied over the last do_step.
 Start: the hull is placed at rest on flat road with every wheel at static_compression_m;
 the inputs start at static_cylinder_forces() (which hold it there) and tension.force at
 2 x track_pretension_n.
@@ -145,6 +151,9 @@ class TrackedChassis:
         self._f_cyl = np.array(self._inputs[:6])
         self._st = np.zeros(18)
         self._steps = 0
+        self._law: tuple | None = None  # (rate, k, c, x_ref, v_ref, t_start), arrays of 7
+        self._applied = np.array(self._inputs, dtype=float)
+        self._applied_sum = np.zeros(7)
         self._acc = [0.0, 0.0]
         self._ctrl_joints = list(range(JOINT_Z, JOINT_WHEEL0 + 6))
         self._read_joints = list(range(_N_HULL_JOINTS))
@@ -154,6 +163,7 @@ class TrackedChassis:
         self._static_forces = _static_cylinder_forces(self)
         self._inputs[:6] = self._static_forces
         self._f_cyl[:] = self._static_forces
+        self._applied[:] = self._inputs
         self._getters = self._make_getters()
         self._closed = False
 
@@ -202,6 +212,42 @@ class TrackedChassis:
         })
         return g
 
+    def set_force_law(self, *, rate: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                      x_ref: np.ndarray, v_ref: np.ndarray, t_start: float) -> None:
+        """Let the force inputs follow a linear law over the coming do_steps (see module doc).
+
+        Arrays of 7 (cylinders 1..6, tension): rate (N/s), stiffness (N/m), damping (N.s/m),
+        x_ref (m), v_ref (m/s) in the outputs' signs; t_start (s) the time rate counts from.
+        """
+        arrs = [np.array(a, dtype=float).reshape(7) for a in (rate, stiffness, damping, x_ref, v_ref)]
+        if not all(np.all(np.isfinite(a)) for a in arrs) or not math.isfinite(t_start):
+            raise ValueError("set_force_law: every coefficient and reference must be a finite number")
+        self._law = (*arrs, float(t_start))
+
+    def clear_force_law(self) -> None:
+        """Back to inputs held over each do_step."""
+        self._law = None
+
+    def applied_forces(self) -> list[float]:
+        """Mean force (N) applied over the last do_step: cylinders 1..6, then tension."""
+        return self._applied.tolist()
+
+    def _law_forces(self, t_mid: float) -> tuple[np.ndarray, float]:
+        # the force is held over the physics step: evaluate the law at its middle (the
+        # displacement advanced by half a step at the current velocity), else a stiff
+        # displacement term lags by k v h / 2
+        rate, k, c, xr, vr, t0 = self._law
+        st = self._st
+        tau = t_mid - t0
+        half = 0.5 * self._h
+        v = st[12:18]
+        f = self._f_cyl + rate[:6] * tau + k[:6] * (st[6:12] + half * v - xr[:6]) + c[:6] * (v - vr[:6])
+        impl = self._impl
+        vt = impl.tension_velocity()
+        ft = (self._inputs[6] + rate[6] * tau + k[6] * (impl.tension_displacement() + half * vt - xr[6])
+              + c[6] * (vt - vr[6]))
+        return f, ft
+
     def do_step(self, t: float, h: float) -> None:
         """Advance from t to t + h (s) in physics steps of params.physics_step_s; h a multiple of it."""
         n = int(round(h / self._h))
@@ -210,8 +256,21 @@ class TrackedChassis:
         vz0 = self._st[4]
         w0 = self._st[5]
         step = self._impl.step
-        for _ in range(n):
-            step()
+        if self._law is None:
+            for _ in range(n):
+                step(self._f_cyl, self._inputs[6])
+            self._applied[:6] = self._f_cyl
+            self._applied[6] = self._inputs[6]
+        else:
+            acc = self._applied_sum
+            acc[:] = 0.0
+            hp = self._h
+            for k in range(n):
+                f, ft = self._law_forces(t + (k + 0.5) * hp)
+                acc[:6] += f
+                acc[6] += ft
+                step(f, ft)
+            self._applied[:] = acc / n
         self._steps += n
         self._acc[0] = (self._st[4] - vz0) / h
         self._acc[1] = (self._st[5] - w0) / h
@@ -252,7 +311,8 @@ class TrackedChassis:
         """Save the whole state (PyBullet world + held inputs + measured accelerations)."""
         impl = self._impl.save()  # before saveState: the chain drops its contact caches here
         sid = [pb.saveState(physicsClientId=self._cid)]
-        py = (self._st.copy(), list(self._inputs), list(self._acc), self._steps, impl)
+        py = (self._st.copy(), list(self._inputs), list(self._acc), self._steps, impl, self._law,
+              self._applied.copy())
         token = ChassisState(sid, py, self._impl.generation)
         weakref.finalize(token, _remove_state, self._cid, sid)
         return token
@@ -263,7 +323,9 @@ class TrackedChassis:
             raise ValueError("chain chassis: only the state saved or restored last can be restored "
                              "(save a new one with get_state)")
         pb.restoreState(stateId=token._sid[0], physicsClientId=self._cid)
-        st, inputs, acc, steps, impl = token.python_state
+        st, inputs, acc, steps, impl, law, applied = token.python_state
+        self._law = law
+        self._applied[:] = applied
         self._st[:] = st
         self._inputs = list(inputs)
         self._f_cyl[:] = inputs[:6]
@@ -369,10 +431,10 @@ class _BandImpl:
                     p.band_contact_stiffness_n_per_m, p.band_contact_damping_ns_per_m, p.band_span_damping_ns_per_m,
                     self.q, self.wf, self.idl)
 
-    def step(self) -> None:
+    def step(self, f_cyl: np.ndarray, f_tension: float) -> None:
         ch = self.ch
         g = self.geo
-        band_forces(ch._st, ch._f_cyl, self.t_per_f * max(ch._inputs[6], 0.0), g.top_weight,
+        band_forces(ch._st, f_cyl, self.t_per_f * max(f_tension, 0.0), g.top_weight,
                     g.hx, g.hz0, g.radius, g.body, g.lower_run, g.ground_lever_z, self.px, self.pz, self.convex,
                     self.k_c, self.c_c, self.c_span, self.q, self.wf, self.idl)
         pb.setJointMotorControlArray(ch._body, self._ctrl, self._torque, forces=self.q[1:].tolist(),

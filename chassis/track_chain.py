@@ -382,14 +382,13 @@ class ChainImpl:
         self._js = js
         self.ch._st[_ST_INDEX] = [j[0] for j in js[:9]] + [j[1] for j in js[:9]]
 
-    def step(self) -> None:
+    def step(self, f, f_tension: float) -> None:
         ch = self.ch
-        f = ch._f_cyl
         # traction (the x motor's force in the last step) acts at the track's ground side:
         # its moment about the centre of mass, nose-up positive
         drive = self._js[JOINT_X][3]
         m_drive = -self.lever_z * math.cos(ch._st[2]) * drive
-        forces = [m_drive, -f[0], -f[1], -f[2], -f[3], -f[4], -f[5], -ch._inputs[6]]
+        forces = [m_drive, -f[0], -f[1], -f[2], -f[3], -f[4], -f[5], -f_tension]
         pb.setJointMotorControlArray(ch._body, self._ctrl, self._torque, forces=forces, physicsClientId=self.cid)
         pb.stepSimulation(physicsClientId=self.cid)
         self._read_all()

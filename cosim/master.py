@@ -534,8 +534,9 @@ def _setter(unit: Unit, names: list[str]):
 class Master:
     """Runs a :class:`System`.
 
-    algorithm: ``"jacobi"`` | ``"gauss-seidel"`` | ``"iterative"`` or an Algorithm instance
-    (GaussSeidel(order=[...]), Iterative(rel_tol=..., max_iterations=..., relaxation=...));
+    algorithm: ``"jacobi"`` | ``"gauss-seidel"`` | ``"iterative"`` | ``"linear-implicit"`` or an
+    Algorithm instance (GaussSeidel(order=[...]), Iterative(rel_tol=..., max_iterations=...,
+    relaxation=...), LinearImplicit(receiver=..., jacobian=...));
     macro_step: h (s, > 0); start_time: t0 (s); extrapolation: ``constant`` | ``linear`` |
     ``quadratic``; correction: None, ``"energy"`` (EnergyCorrection()) or an
     EnergyCorrection; measure_energy: compute the port residuals without correcting
@@ -591,16 +592,7 @@ class Master:
         for name in self.feedthrough:
             if name not in system.variables:
                 raise BadInput(f"feedthrough: no unit {name!r}; units: {', '.join(system.variables)}", field="feedthrough")
-        if self.algorithm.requires_rollback:
-            for u in system.units:
-                if not getattr(u, "can_rollback", False):
-                    raise CapabilityError(
-                        f"algorithm {self.algorithm.name!r} rolls every unit back each macro step, but unit "
-                        f"{u.name!r} cannot save and restore its state (e.g. an FMU without "
-                        "canGetAndSetFMUstate); use 'jacobi' or 'gauss-seidel'",
-                        unit=u.name,
-                        capability="rollback",
-                    )
+        self.algorithm.check_capabilities(system)
         self.events = sorted(events, key=lambda e: e.time_s)
         self._event_targets = self._validate_events()
         self.core: Core | None = None

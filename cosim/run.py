@@ -35,6 +35,7 @@ from cosim.errors import BadInput, CosimError, Problem, RunFailed, ScenarioError
 from cosim.scenario import (
     GaussSeidelSpec,
     IterativeSpec,
+    LinearImplicitSpec,
     Scenario,
     _fmt_loc,
     check_scenario,
@@ -350,6 +351,7 @@ def _references(scenario: Scenario, units: Mapping[str, Any]) -> None:
 
 
 def _algorithm(scenario: Scenario) -> Any:
+    from cosim.algorithms.linear_implicit import LinearImplicit
     from cosim.algorithms.stepping import GaussSeidel, Iterative
 
     a = scenario.master.algorithm
@@ -358,6 +360,10 @@ def _algorithm(scenario: Scenario) -> Any:
     if isinstance(a, IterativeSpec):
         return Iterative(rel_tol=a.rel_tol, abs_tol=a.abs_tol, max_iterations=a.max_iterations,
                          relaxation=a.relaxation)
+    if isinstance(a, LinearImplicitSpec):
+        return LinearImplicit(receiver=a.receiver, jacobian=a.jacobian, perturbation=a.perturbation,
+                              refresh_every=a.refresh_every, max_refinements=a.max_refinements,
+                              refine_rel_tol=a.refine_rel_tol, refine_abs_tol=a.refine_abs_tol_n)
     return "jacobi"
 
 

@@ -12,7 +12,7 @@ picks the class where there is a choice):
   chassis). Index patterns ``cylinder[1..6]`` or ``cylinder[1,3,5]`` expand to one
   connection per index; both ends must expand to the same count. A connection carries
   ``target = gain * source + offset`` (units of the target).
-- ``master``: ``algorithm`` (``jacobi`` | ``gauss-seidel`` | ``iterative`` with options;
+- ``master``: ``algorithm`` (``jacobi`` | ``gauss-seidel`` | ``iterative`` | ``linear-implicit`` with options;
   the bare name is accepted for the defaults), ``macro_step_s`` > 0 (s),
   ``extrapolation`` (constant|linear|quadratic), ``energy_correction``, ``start_time_s``,
   ``end_time_s`` (s).
@@ -70,6 +70,7 @@ __all__ = [
     "JacobiSpec",
     "GaussSeidelSpec",
     "IterativeSpec",
+    "LinearImplicitSpec",
     "MasterSpec",
     "TrapezoidRoad",
     "StepRoad",
@@ -95,7 +96,7 @@ __all__ = [
     "check_scenario",
 ]
 
-ALGORITHMS = ("jacobi", "gauss-seidel", "iterative")
+ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "linear-implicit")
 EXTRAPOLATIONS = ("constant", "linear", "quadratic")
 UNIT_NAMES = ("hydraulics", "chassis")
 
@@ -280,6 +281,9 @@ class ConnectionSpec(_Model):
 
 
 # ---------------------------------------------------------------- master
+from cosim.algorithms.linear_implicit import LinearImplicit as _LI  # noqa: E402 - its defaults are the spec's
+
+
 class JacobiSpec(_Model):
     """All units step in parallel on the inputs of the previous exchange."""
 
@@ -312,7 +316,29 @@ class IterativeSpec(_Model):
     relaxation: float = Field(1.0, gt=0, le=1, description="under-relaxation factor of the input update")
 
 
-AlgorithmSpec = Annotated[Union[JacobiSpec, GaussSeidelSpec, IterativeSpec], Field(discriminator="type")]
+class LinearImplicitSpec(_Model):
+    """The chassis steps under the hydraulics' linearised force response (interface Jacobian
+    by finite differences of a rolled-back FMU step), then the hydraulics step on its new
+    outputs (cosim.algorithms.linear_implicit; defaults there)."""
+
+    type: Literal["linear-implicit"] = "linear-implicit"
+    receiver: Literal["chassis", "hydraulics"] = Field("chassis", description="the unit that takes the forces as a law")
+    jacobian: Literal["ports", "full"] = Field(
+        _LI.jacobian, description="ports: each cylinder's force on its own displacement and velocity (2 probes per "
+        "step); full: every cross term (one probe per input; the chassis accepts same-port terms only)")
+    perturbation: float = Field(_LI.perturbation, gt=0, le=1e-2, description="probe size relative to max(|y|, 1) in SI")
+    refresh_every: int = Field(_LI.refresh_every, ge=1, description="macro steps between Jacobian estimates")
+    max_refinements: int = Field(_LI.max_refinements, ge=0, le=10, description="times a macro step may be halved (all "
+                                 "units rolled back) while the law misses the FMU's force (e.g. an end stop reached "
+                                 "within the step); 0 = never")
+    refine_rel_tol: float = Field(_LI.refine_rel_tol, ge=0, description="refine when the law's force at the step's end, "
+                                  "or its mean over the step, misses the FMU's by more than refine_rel_tol * |force| + "
+                                  "refine_abs_tol_n")
+    refine_abs_tol_n: float = Field(_LI.refine_abs_tol, ge=0, description="absolute part of the refinement test (N)")
+
+
+AlgorithmSpec = Annotated[Union[JacobiSpec, GaussSeidelSpec, IterativeSpec, LinearImplicitSpec],
+                          Field(discriminator="type")]
 
 
 def _algorithm_schema(schema: dict[str, Any]) -> None:

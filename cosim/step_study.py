@@ -2,12 +2,20 @@
 
 For each (algorithm, extrapolation, macro step) the scenario is run and compared with a
 reference run (default: ``iterative`` at the smallest macro step). The error is the
-normalised RMS of the hull's bounce acceleration (``chassis.hull.az``, m/s2) and pitch
-acceleration (``chassis.hull.pitch_acc``, rad/s2) after resampling both runs onto a
-common grid (step = the largest macro step of the study, from the start time up to the
-shorter run's end) by linear interpolation:
+normalised RMS of the hull's bounce acceleration (m/s2) and pitch acceleration (rad/s2)
+resampled onto a common grid (step H = the largest macro step of the study, from the
+start time up to the shorter run's end) as means over each grid interval:
 
-    e_s = rms(s_run - s_ref) / rms(s_ref),   error = sqrt((e_BA^2 + e_AA^2) / 2)
+    a_k = (v(t_k) - v(t_k - H)) / H   from the hull's ``chassis.hull.vz`` / ``.pitch_rate``
+    e_s = rms(a_run - a_ref) / rms(a_ref),   error = sqrt((e_BA^2 + e_AA^2) / 2)
+
+Why means from the velocity: a run at macro step h reports accelerations as means over
+its own steps (``hull.az`` is the integrator's dv/h), so interpolating them onto a grid
+compares a 10 ms mean of one run with a 0.25 ms mean of the other: at an end-stop impact
+that difference is large even between two exact runs. The velocity is continuous and
+sampled at every communication point, and its difference over H is the exact mean of
+the acceleration the integrator applied, the same quantity in every run. (Runs without
+the velocities fall back to interpolating the accelerations.)
 
 (a signal the reference does not excite, rms < 1e-9, is left out of the mean).
 
@@ -37,6 +45,7 @@ __all__ = [
     "SIGNALS",
     "STEPS_COLUMNS",
     "StudyResult",
+    "interval_means",
     "normalised_rms_error",
     "run_study",
     "write_study",
@@ -44,6 +53,8 @@ __all__ = [
 ]
 
 SIGNALS = ("chassis.hull.az", "chassis.hull.pitch_acc")
+# the velocity whose change over a grid interval is each signal's mean there
+VELOCITIES = {"chassis.hull.az": "chassis.hull.vz", "chassis.hull.pitch_acc": "chassis.hull.pitch_rate"}
 _SIGNAL_FLOOR = 1e-9
 STEPS_COLUMNS = ["algorithm", "extrapolation", "macro_step_s", "error", "error_BA", "error_AA", "ef",
                  "ef_deviation", "energy_residual_J", "wall_time_s", "wall_time_per_step_us", "steps",
@@ -92,7 +103,7 @@ def _one(scenario: Scenario, units_factory: Callable[[Scenario], Mapping[str, An
          progress: bool) -> tuple[RunSummary | None, str, str]:
     try:
         s = run_scenario(scenario, None, units=units_factory(scenario) if units_factory else None,
-                         progress=progress, plots=False, keep_series=["time", *SIGNALS])
+                         progress=progress, plots=False, keep_series=["time", *SIGNALS, *VELOCITIES.values()])
     except ScenarioError:
         raise
     except BadInput as exc:  # e.g. CapabilityError: this combination cannot run
@@ -176,12 +187,30 @@ def _row(alg: str, ex: str, h: float, s: RunSummary | None, status: str, msg: st
     t0 = scenario.master.start_time_s
     t_end = min(s.series["time"][-1], ref.series["time"][-1])
     grid = t0 + grid_h * np.arange(int(math.floor((t_end - t0) / grid_h + 1e-9)) + 1)
-    errs = [normalised_rms_error(s.series["time"], s.series[c], ref.series["time"], ref.series[c], grid)
-            for c in SIGNALS]
+    errs = [_signal_error(s, ref, c, grid) for c in SIGNALS]
     row["error_BA"], row["error_AA"] = errs
     finite = [e for e in errs if math.isfinite(e)]
     row["error"] = math.sqrt(sum(e * e for e in finite) / len(finite)) if finite else math.nan
     return row
+
+
+def interval_means(t: Sequence[float], v: Sequence[float], grid: np.ndarray) -> np.ndarray:
+    """Means of dv/dt over each interval of ``grid`` (len(grid) - 1 values): differences of v
+    interpolated linearly at the grid points, over the interval lengths."""
+    vg = np.interp(grid, np.asarray(t, float), np.asarray(v, float))
+    return np.diff(vg) / np.diff(grid)
+
+
+def _signal_error(s: RunSummary, ref: RunSummary, c: str, grid: np.ndarray) -> float:
+    vel = VELOCITIES.get(c)
+    if vel in s.series and vel in ref.series and len(grid) >= 2:
+        a = interval_means(s.series["time"], s.series[vel], grid)
+        b = interval_means(ref.series["time"], ref.series[vel], grid)
+        den = math.sqrt(float(np.mean(b * b)))
+        if not math.isfinite(den) or den < _SIGNAL_FLOOR:
+            return math.nan
+        return math.sqrt(float(np.mean((a - b) ** 2))) / den
+    return normalised_rms_error(s.series["time"], s.series[c], ref.series["time"], ref.series[c], grid)
 
 
 def largest_step_within(rows: Sequence[Mapping[str, Any]], target_error: float) -> dict[tuple[str, str], float]:
@@ -217,7 +246,8 @@ def write_study(result: StudyResult, out_dir: Path, *, target_error: float = 0.1
     lines = [f"# Step-size study: {result.reference.scenario}", "",
              f"Reference: {result.reference_case['algorithm']} / {result.reference_case['extrapolation']} at "
              f"{result.reference_case['macro_step_s']:g} s (EF {_fmt(result.reference.EF)}). Error: normalised RMS of "
-             f"bounce and pitch acceleration on a {result.grid_step_s:g} s grid.", "",
+             f"bounce and pitch acceleration, means over {result.grid_step_s:g} s intervals (from the hull "
+             "velocities).", "",
              "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in result.rows:
         lines.append("| " + " | ".join(_fmt(r[c]) for c in cols) + " |")

@@ -21,10 +21,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from cosim.errors import BadInput
+from cosim.errors import BadInput, CapabilityError
 
 if TYPE_CHECKING:
-    from cosim.master import Core
+    from cosim.master import Core, System
 
 __all__ = ["Algorithm", "Jacobi", "GaussSeidel", "Iterative", "make_algorithm", "ALGORITHMS"]
 
@@ -34,6 +34,20 @@ class Algorithm:
 
     name = "base"
     requires_rollback = False
+
+    def check_capabilities(self, system: "System") -> None:
+        """Raise CapabilityError if a unit cannot do what this algorithm asks of it."""
+        if not self.requires_rollback:
+            return
+        for u in system.units:
+            if not getattr(u, "can_rollback", False):
+                raise CapabilityError(
+                    f"algorithm {self.name!r} rolls every unit back each macro step, but unit "
+                    f"{u.name!r} cannot save and restore its state (e.g. an FMU without "
+                    "canGetAndSetFMUstate); use 'jacobi' or 'gauss-seidel'",
+                    unit=u.name,
+                    capability="rollback",
+                )
 
     def bind(self, core: "Core") -> None:
         """Resolve names against the units once, before the first step."""
@@ -208,10 +222,16 @@ ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "iterative": Iterat
 
 
 def make_algorithm(spec: str | Algorithm) -> Algorithm:
-    """An algorithm from its name (``jacobi``, ``gauss-seidel``, ``iterative``) or instance."""
+    """An algorithm from its name (``jacobi``, ``gauss-seidel``, ``iterative``,
+    ``linear-implicit``) or instance."""
     if isinstance(spec, Algorithm):
         return spec
+    if spec == "linear-implicit":
+        from cosim.algorithms.linear_implicit import LinearImplicit
+
+        return LinearImplicit()
     try:
         return ALGORITHMS[spec]()
     except KeyError:
-        raise BadInput(f"algorithm {spec!r} is not one of {', '.join(ALGORITHMS)}", field="algorithm") from None
+        raise BadInput(f"algorithm {spec!r} is not one of {', '.join([*ALGORITHMS, 'linear-implicit'])}",
+                       field="algorithm") from None

@@ -10,6 +10,11 @@ The master calls, in order: ``variables()``, ``setup(t0)``, ``set()`` of start v
 ``terminate()``. For speed it asks each unit once for a compiled getter/setter
 (:meth:`UnitBase.make_getter` / :meth:`UnitBase.make_setter`) and calls those every step;
 the defaults fall back on ``get``/``set`` so a unit only has to implement the protocol.
+
+Optional capability (``accepts_input_law``): over the coming steps some inputs follow a
+linear law of time and of the unit's own outputs, evaluated at the unit's internal
+steps (:class:`InputLaw`); the linear-implicit coupling uses it to hand a unit a local
+linear model of the unit that drives those inputs (cosim.algorithms.linear_implicit).
 """
 from __future__ import annotations
 
@@ -20,6 +25,7 @@ from typing import Literal, Protocol, runtime_checkable
 
 __all__ = [
     "Causality",
+    "InputLaw",
     "Value",
     "VarType",
     "VariableInfo",
@@ -48,6 +54,21 @@ class VariableInfo:
     unit: str | None = None
     description: str = ""
     start: Value | None = None
+
+
+@dataclass(frozen=True)
+class InputLaw:
+    """Inputs as a linear law over the coming steps.
+
+    u_i(t) = u_i + rate_i (t - t_start_s) + sum over terms of g (y_k(t) - y_ref), where u_i
+    is the value last set. terms: (input name, output name, g, y_ref), g in the input's
+    unit per the output's unit, y_ref in the output's unit; rates: (input name, du/dt in
+    the input's unit per s); t_start_s: the time the rates count from (s).
+    """
+
+    terms: tuple[tuple[str, str, float, float], ...]
+    rates: tuple[tuple[str, float], ...] = ()
+    t_start_s: float = 0.0
 
 
 @runtime_checkable
@@ -85,10 +106,23 @@ class UnitBase(ABC):
 
     name: str
     can_rollback: bool = False
+    accepts_input_law: bool = False
 
     @abstractmethod
     def variables(self) -> dict[str, VariableInfo]:
         """All variables by name."""
+
+    def input_law_problems(self, pairs: Sequence[tuple[str, str]]) -> list[str]:
+        """Why (input, output) pairs cannot be law terms here (empty list: all can)."""
+        return [f"unit {self.name!r} does not accept input laws"]
+
+    def set_input_law(self, law: InputLaw | None) -> None:
+        """Make inputs follow ``law`` over the coming steps (None: held inputs again)."""
+        raise NotImplementedError(f"unit {self.name!r} does not accept input laws")
+
+    def applied_inputs(self, names: Sequence[str]) -> list[Value]:
+        """Mean over the last step of the named inputs as applied (under a law), else as set."""
+        return self.get(list(names))
 
     def setup(self, start_time: float) -> None:
         """Prepare to start at ``start_time`` (s); parameters may still be set after this."""

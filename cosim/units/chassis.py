@@ -4,7 +4,10 @@ Adapts the chassis API of docs/architecture.md (``variables``, ``set_value``,
 ``get_value``, ``do_step``, ``get_state``/``set_state``, ``close``) to the unit
 interface. Names, signs and units are the chassis's own, which already follow the
 hydraulic FMU's convention (cylinder displacement/velocity/force compression positive,
-SI). Failures inside the chassis (a bad value, a step it refuses) become
+SI). Input laws (the linear-implicit coupling): each force input may depend on its own
+port's displacement and velocity (``cylinder[i].force`` on ``cylinder[i].displacement`` /
+``.velocity``, ``tension.force`` on ``tension.*``), applied at every physics step.
+Failures inside the chassis (a bad value, a step it refuses) become
 :class:`cosim.errors.UnitError` with the time; the state tokens are the chassis's own.
 """
 from __future__ import annotations
@@ -12,8 +15,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from cosim.errors import UnitError
-from cosim.units.base import UnitBase, Value, VariableInfo
+from cosim.units.base import InputLaw, UnitBase, Value, VariableInfo
 
 __all__ = ["ChassisUnit"]
 
@@ -26,6 +31,7 @@ class ChassisUnit(UnitBase):
     """
 
     can_rollback = True
+    accepts_input_law = True
 
     def __init__(
         self,
@@ -43,6 +49,8 @@ class ChassisUnit(UnitBase):
             chassis = TrackedChassis(params=params, road=road, track=track)
         self.chassis = chassis
         self.track = track
+        # the linear-implicit coupling splits a macro step only into whole physics steps
+        self.step_granule_s = getattr(getattr(chassis, "params", None), "physics_step_s", None)
         self._vars = {
             v.name: VariableInfo(v.name, v.causality, "Real", v.unit, getattr(v, "description", "")) for v in chassis.variables()
         }
@@ -94,6 +102,56 @@ class ChassisUnit(UnitBase):
                 raise fail("set", exc) from exc
 
         return setter
+
+    @staticmethod
+    def _law_slot(inp: str, out: str) -> tuple[int, int] | None:
+        """(force slot 0..6, 0 displacement / 1 velocity) of a supported law term, else None."""
+        port, _, q = inp.rpartition(".")
+        oport, _, oq = out.rpartition(".")
+        if q != "force" or port != oport or oq not in ("displacement", "velocity"):
+            return None
+        if port == "tension":
+            slot = 6
+        elif port.startswith("cylinder[") and port.endswith("]") and port[9:-1].isdigit() and 1 <= int(port[9:-1]) <= 6:
+            slot = int(port[9:-1]) - 1
+        else:
+            return None
+        return slot, 0 if oq == "displacement" else 1
+
+    def input_law_problems(self, pairs: Sequence[tuple[str, str]]) -> list[str]:
+        return [f"{self.name}: {i} cannot depend on {o} (a force input may depend on its own port's "
+                "displacement and velocity only, e.g. cylinder[1].force on cylinder[1].velocity)"
+                for i, o in pairs if self._law_slot(i, o) is None]
+
+    def set_input_law(self, law: InputLaw | None) -> None:
+        if law is None:
+            self.chassis.clear_force_law()
+            return
+        rate, k, c, xr, vr = (np.zeros(7) for _ in range(5))
+        for inp, out, g, y0 in law.terms:
+            got = self._law_slot(inp, out)
+            if got is None:
+                raise self._fail("set_input_law", ValueError(self.input_law_problems([(inp, out)])[0]))
+            slot, which = got
+            (k if which == 0 else c)[slot] += g
+            (xr if which == 0 else vr)[slot] = y0
+        for inp, r in law.rates:
+            got = self._law_slot(inp, inp.rpartition(".")[0] + ".velocity")
+            if got is None:
+                raise self._fail("set_input_law", ValueError(f"{inp} is not a force input"))
+            rate[got[0]] = r
+        try:
+            self.chassis.set_force_law(rate=rate, stiffness=k, damping=c, x_ref=xr, v_ref=vr, t_start=law.t_start_s)
+        except ValueError as exc:
+            raise self._fail("set_input_law", exc) from exc
+
+    def applied_inputs(self, names: Sequence[str]) -> list[Value]:
+        applied = self.chassis.applied_forces()
+        out: list[Value] = []
+        for n in names:
+            got = self._law_slot(n, n.rpartition(".")[0] + ".velocity")
+            out.append(applied[got[0]] if got is not None else self.chassis.get_value(n))
+        return out
 
     def step(self, t: float, h: float) -> None:
         self._t = t

@@ -3,7 +3,10 @@
 :class:`LinearUnit` is a linear time-invariant system ``x' = A x + B u``, ``y = C x + D u``
 integrated exactly for inputs held over each step (zero-order hold, transition matrices
 from the matrix exponential), so every error a test measures comes from the coupling,
-not from the unit. State save/restore copies the state list: a rollback and replay is
+not from the unit. It accepts input laws (cosim.units.base.InputLaw, any input on any
+output) and integrates them exactly too: u = u_set + r (t - t_start) + G (y - y_ref) with
+y = C x + D u is solved for u and the closed loop is stepped by the matrix exponential of
+the system augmented with time. State save/restore copies the state list: a rollback and replay is
 bit-identical.
 
 :func:`two_mass_split` builds the analytic test system used by tests and benchmarks:
@@ -29,7 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from scipy.linalg import expm
 
 from cosim.errors import UnitError
-from cosim.units.base import UnitBase, Value, VariableInfo
+from cosim.units.base import InputLaw, UnitBase, Value, VariableInfo
 
 __all__ = [
     "LinearUnit",
@@ -81,16 +84,65 @@ class LinearUnit(UnitBase):
         self._vars = {n: VariableInfo(n, "input", "Real", u) for n, u in inputs}
         self._vars.update({n: VariableInfo(n, "output", "Real", u) for n, u in outputs})
         self._fail_at = fail_at_time_s
+        self._law: InputLaw | None = None
+        self._applied = list(self._u)
         self._out_fn = _affine_fn(self._c, self._d)
         self._step_fns: dict[float, Any] = {}
         self._cache: dict[float, tuple[list[list[float]], list[list[float]]]] = {}
         self.steps_taken = 0
+
+    accepts_input_law = True
 
     def variables(self) -> dict[str, VariableInfo]:
         return dict(self._vars)
 
     def setup(self, start_time: float) -> None:
         self._x = list(self._x0)
+
+    def input_law_problems(self, pairs: Sequence[tuple[str, str]]) -> list[str]:
+        return [f"{self.name}: no input {i!r} or output {o!r}" for i, o in pairs
+                if i not in self._in_index or o not in self._out_index]
+
+    def set_input_law(self, law: InputLaw | None) -> None:
+        if law is not None:
+            bad = self.input_law_problems([(i, o) for i, o, _, _ in law.terms])
+            bad += [f"{self.name}: no input {i!r}" for i, _ in law.rates if i not in self._in_index]
+            if bad:
+                raise UnitError("; ".join(bad), unit=self.name)
+        self._law = law
+
+    def applied_inputs(self, names: Sequence[str]) -> list[Value]:
+        return [self._applied[self._in_index[n]] for n in names]
+
+    def _step_law(self, t: float, h: float) -> None:
+        """Exact step under the law: x' = A x + B u, u = a + b tau + G x (tau = time since t)."""
+        law = self._law
+        n, m = self._a.shape[0], self._b.shape[1]
+        cm, dm = np.asarray(self._c), np.asarray(self._d)
+        jm = np.zeros((m, cm.shape[0]))
+        yref = np.zeros(m)
+        for i, o, g, y0 in law.terms:
+            j, k = self._in_index[i], self._out_index[o]
+            jm[j, k] += g
+            yref[j] += g * y0
+        rate = np.zeros(m)
+        for i, r in law.rates:
+            rate[self._in_index[i]] = r
+        mi = np.linalg.inv(np.eye(m) - jm @ dm)
+        gmat = mi @ jm @ cm
+        a0 = mi @ (np.asarray(self._u) + rate * (t - law.t_start_s) - yref)
+        b0 = mi @ rate
+        # z = [x, integral of x, 1, tau]
+        z = np.zeros((2 * n + 2, 2 * n + 2))
+        z[:n, :n] = self._a + self._b @ gmat
+        z[:n, 2 * n] = self._b @ a0
+        z[:n, 2 * n + 1] = self._b @ b0
+        z[n:2 * n, :n] = np.eye(n)
+        z[2 * n + 1, 2 * n] = 1.0
+        z0 = np.concatenate([np.asarray(self._x), np.zeros(n), [1.0, 0.0]])
+        zh = expm(z * h) @ z0
+        self._x = zh[:n].tolist()
+        self._applied = (a0 + b0 * h / 2 + gmat @ (zh[n:2 * n] / h)).tolist()
 
     def set(self, values: dict[str, Value]) -> None:
         for k, v in values.items():
@@ -153,21 +205,27 @@ class LinearUnit(UnitBase):
     def step(self, t: float, h: float) -> None:
         if self._fail_at is not None and t + h > self._fail_at:
             raise UnitError(f"{self.name}: scripted failure at t = {t:.6g} s", unit=self.name, time=t)
+        self.steps_taken += 1
+        if self._law is not None:
+            self._step_law(t, h)
+            return
         fn = self._step_fns.get(h)
         if fn is None:
             fn = self._step_fns[h] = _affine_fn(*self._transition(h))
         self._x = fn(self._x, self._u)
-        self.steps_taken += 1
+        self._applied = list(self._u)
 
     def save_state(self) -> object:
         if not self.can_rollback:
             raise NotImplementedError(f"unit {self.name!r} cannot save its state")
-        return (tuple(self._x), tuple(self._u))
+        return (tuple(self._x), tuple(self._u), self._law, tuple(self._applied))
 
     def restore_state(self, s: object) -> None:
-        x, u = s  # type: ignore[misc]
+        x, u, law, applied = s  # type: ignore[misc]
         self._x = list(x)
         self._u[:] = u
+        self._law = law
+        self._applied = list(applied)
 
     @property
     def state(self) -> list[float]:

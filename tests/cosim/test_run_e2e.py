@@ -68,3 +68,27 @@ def test_step_study_on_a_short_trapezoid(cache: None, tmp_path: Path, capsys: py
     df = pd.read_csv(out / "steps.csv")
     assert len(df) == 4 and set(df["status"]) <= {"ok", "diverged", "failed"}
     assert df.loc[df["status"] == "ok", "error"].notna().all()
+
+
+@pytest.mark.slow
+def test_linear_implicit_at_ten_times_jacobis_step(cache: None) -> None:
+    """The master's accuracy target on the trapezoid, through the bottom-stop impact of wheel 2
+    (~4.18 s): against gauss-seidel/linear at 0.25 ms (an independent, converged reference),
+    linear-implicit/linear at 2.5 ms is at least as accurate as jacobi/constant at 0.25 ms (the
+    chassis' physics step, jacobi's finest), while gauss-seidel/linear at 2.5 ms is not."""
+    from cosim.scenario import load_scenario
+    from cosim.step_study import run_study
+
+    sc = load_scenario(SCENARIOS / "trapezoid.yaml").with_overrides(
+        {"master.end_time_s": 4.5, "units.hydraulics.step_s": 2.5e-4})
+    res = run_study(sc, macro_steps=[2.5e-4, 2.5e-3], algorithms=["jacobi", "gauss-seidel"],
+                    extrapolations=["constant", "linear"], reference=("gauss-seidel", "linear", 2.5e-4))
+    li = run_study(sc, macro_steps=[2.5e-3], algorithms=["linear-implicit"], extrapolations=["linear"],
+                   reference=("gauss-seidel", "linear", 2.5e-4))
+    row = {(r["algorithm"], r["extrapolation"], r["macro_step_s"]): r for r in res.rows + li.rows}
+    assert res.grid_step_s == li.grid_step_s == 2.5e-3
+    jc = row[("jacobi", "constant", 2.5e-4)]["error"]
+    ours = row[("linear-implicit", "linear", 2.5e-3)]
+    assert ours["status"] == "ok" and ours["error"] <= jc, (ours["error"], jc)
+    gs = row[("gauss-seidel", "linear", 2.5e-3)]
+    assert gs["status"] != "ok" or gs["error"] > 5 * jc

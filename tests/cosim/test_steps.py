@@ -3,11 +3,11 @@
 Checks against: the closed form of the normalised RMS error of two phase-shifted sines
 (2 |sin(d/2)|); the convergence order coupling theory gives as the macro step halves
 on a smooth problem whose units integrate on the same internal grid in every run. The
-compared signal is the hull acceleration a unit reports for the step just taken (forces
-held over it): a step mean, which lags the instantaneous value by h/2, so the measured
-error is first order for every extrapolation (ratio ~2 per doubling); linear
-extrapolation removes jacobi's own first-order coupling term, so it is smaller at equal
-step; explicit coupling of a stiff spring (h omega >> 2)
+compared signal is the hull acceleration averaged over each interval of the study's
+grid (from the velocity change): holding the forces over a step is a first-order error
+(ratio ~2 per doubling for constant extrapolation); linear extrapolation removes
+jacobi's own first-order coupling term, so it is smaller at equal step and converges
+faster (ratio 2-3.5 here, the gauss-seidel part staying first order); explicit coupling of a stiff spring (h omega >> 2)
 diverging while small steps stay stable; a unit without rollback refusing 'iterative'.
 """
 from __future__ import annotations

@@ -1,0 +1,395 @@
+"""Linear-implicit coupling: the receiver steps under a local linear model of its providers.
+
+Why: the hydraulic cylinders act on the wheels as a stiff, strongly damped element (the
+damping pipe gives ~5e4 N.s/m on a 20 kg wheel, the end stops 2e7 N/m). Any scheme that
+holds the force over a macro step (jacobi, gauss-seidel, the fixed-point iteration, which
+does not converge once h c / m > 1) is then limited to h ~ m / c ~ 0.5 ms. Here the unit
+that receives the forces (the *receiver*, e.g. the chassis) is handed, for the coming
+macro step [t_n, t_n + h], its inputs as a linear law of its own outputs y and of time,
+evaluated at its internal steps (tau = (t - t_n) / h):
+
+    u_j(t) = u_j(t_n) + (u_j^pred - u_j(t_n)) tau + sum_i J_ji (y_i(t) - y_i(t_n) - (y^_i - y_i(t_n)) tau)
+
+y^ is the receiver's outputs at t_n + h predicted by linear extrapolation of its last two
+samples; u^pred what the providers (the units driving the receiver) output after a step
+of h on the inputs that prediction gives them (as their real step would form them, with
+the master's extrapolation); J = d u / d y(t_n + h), by finite differences of that step
+with the prediction perturbed (the providers are saved and restored around the probes,
+so they must roll back; the receiver must accept input laws,
+:class:`cosim.units.base.InputLaw`). Linearising about the predicted path, not about
+inputs frozen at t_n, matters: a hydraulic FMU given a displacement that stops moving
+sees its pipe flow stop, far from the operating point. Then each provider steps on the
+receiver's fresh outputs, as in gauss-seidel.
+
+Local error control: the law's input at the step's end is compared with the providers'
+outputs there, and the mean input the receiver applied with the trapezoidal mean of the
+providers' outputs; where either differs by more than refine_rel_tol |u| + refine_abs_tol
+(an end stop reached inside the step, a friction regime change), every unit is rolled back
+and the interval halved, up to max_refinements times (pieces are whole multiples of the
+receiver's ``step_granule_s`` if it has one). Communication points stay t0 + n h.
+
+jacobian: ``ports`` (default) pairs the receiver's inputs and outputs by port, the name up
+to the last '.' (``cylinder[1].force`` with ``cylinder[1].displacement`` and
+``.velocity``): one probe per output of a port, all ports perturbed at once (for the
+hydraulic FMU 2 probes + 1 prediction per macro step); cross-port terms are left out.
+``full``: one probe per receiver output that drives a provider, every term kept (the
+receiver must accept them). perturbation: relative probe size, delta = perturbation *
+max(|y|, 1) in the output's SI unit. refresh_every: macro steps between Jacobian
+estimates (the prediction runs every step).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from cosim.algorithms.stepping import Algorithm
+from cosim.errors import BadInput, CapabilityError
+from cosim.units.base import InputLaw
+
+if TYPE_CHECKING:
+    from cosim.master import Core, System
+
+__all__ = ["LinearImplicit"]
+
+
+def _port(name: str) -> str:
+    return name.rpartition(".")[0]
+
+
+@dataclass
+class _Provider:
+    """One provider unit's wiring to the receiver (indices into the core's tables)."""
+
+    unit: int
+    # receiver outputs that drive this provider (indices into the receiver's outputs)
+    outs: list[int]
+    # receiver inputs driven by it: (receiver input slot, provider output index, gain)
+    to_r: list[tuple[int, int, float]]
+    # probes: receiver outputs perturbed together
+    groups: list[list[int]]
+    # (receiver input slot, probe) -> the receiver output its response is attributed to
+    attribution: dict[tuple[int, int], int]
+
+
+@dataclass
+class LinearImplicit(Algorithm):
+    """Receiver first under the providers' linearised response, then the providers.
+
+    receiver: the unit that takes the law (None: the one unit that accepts input laws);
+    jacobian: ``ports`` | ``full``; perturbation: relative probe size (> 0);
+    refresh_every: macro steps between Jacobian estimates (>= 1).
+    """
+
+    receiver: str | None = None
+    jacobian: str = "ports"
+    perturbation: float = 1e-6
+    refresh_every: int = 1
+    max_refinements: int = 3
+    refine_rel_tol: float = 0.05
+    refine_abs_tol: float = 50.0  # in the receiver inputs' units (N for the chassis forces)
+    name = "linear-implicit"
+    probes_total: int = field(default=0, repr=False)
+    refinements: int = field(default=0, repr=False)
+    _g: dict = field(default_factory=dict, repr=False)
+    _h: float = field(default=0.0, repr=False)
+    _r: int = field(default=-1, repr=False)
+    _prov: list[_Provider] = field(default_factory=list, repr=False)
+    _terms: list[tuple[int, int, int, float]] = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.jacobian not in ("ports", "full"):
+            raise BadInput(f"linear-implicit jacobian {self.jacobian!r} must be 'ports' or 'full'",
+                           field="algorithm.jacobian")
+        if not (self.perturbation > 0):
+            raise BadInput(f"linear-implicit perturbation {self.perturbation} must be > 0",
+                           field="algorithm.perturbation")
+        if not (isinstance(self.max_refinements, int) and 0 <= self.max_refinements <= 10):
+            raise BadInput(f"linear-implicit max_refinements {self.max_refinements!r} must be an integer 0..10",
+                           field="algorithm.max_refinements")
+        if not (self.refine_rel_tol >= 0 and self.refine_abs_tol >= 0 and self.refine_rel_tol + self.refine_abs_tol > 0):
+            raise BadInput("linear-implicit refine tolerances must be >= 0 and not both 0", field="algorithm.refine_rel_tol")
+        if not (isinstance(self.refresh_every, int) and self.refresh_every >= 1):
+            raise BadInput(f"linear-implicit refresh_every {self.refresh_every!r} must be an integer >= 1",
+                           field="algorithm.refresh_every")
+
+    # ---------------------------------------------------------------- set-up
+    def _receiver_name(self, system: "System") -> str:
+        names = [u.name for u in system.units]
+        if self.receiver is not None:
+            if self.receiver not in names:
+                raise BadInput(f"linear-implicit receiver {self.receiver!r} is not a unit; units: {', '.join(names)}",
+                               field="algorithm.receiver")
+            return self.receiver
+        takers = [u.name for u in system.units if getattr(u, "accepts_input_law", False)]
+        if len(takers) != 1:
+            raise BadInput(
+                "linear-implicit: name the receiver (the unit that takes the forces as a law); units that "
+                f"accept input laws: {', '.join(takers) or 'none'}", field="algorithm.receiver")
+        return takers[0]
+
+    def check_capabilities(self, system: "System") -> None:
+        rname = self._receiver_name(system)
+        r = system.unit(rname)
+        if not getattr(r, "accepts_input_law", False):
+            raise CapabilityError(
+                f"linear-implicit hands the receiver {rname!r} its inputs as a law of its outputs, but it does "
+                "not accept input laws (the PyBullet chassis does); use gauss-seidel or name another receiver",
+                unit=rname, capability="input law")
+        drivers = {c.source_unit for c in system.connections if c.target_unit == rname}
+        for u in system.units:
+            if u.name in drivers and not getattr(u, "can_rollback", False):
+                raise CapabilityError(
+                    f"linear-implicit probes {u.name!r} (it drives {rname!r}) by stepping it with perturbed inputs "
+                    "and rolling back, but it cannot save and restore its state (e.g. an FMU without "
+                    "canGetAndSetFMUstate); use gauss-seidel",
+                    unit=u.name, capability="rollback")
+
+    def bind(self, core: "Core") -> None:
+        r = self._r = core.unit_names.index(self._receiver_name_from_core(core))
+        self.probes_total = self.refinements = 0
+        self._g = {}
+        self._prov = []
+        r_in, r_out = core.in_names[r], core.out_names[r]
+        for p in range(core.n_units):
+            if p == r:
+                continue
+            outs = sorted({i for j, (s_, i, g, o, real, ident) in enumerate(core.routes[p]) if s_ == r and real})
+            to_r = [(jr, i, g) for jr, (s_, i, g, o, real, ident) in enumerate(core.routes[r]) if s_ == p and real]
+            if not outs or not to_r:
+                continue
+            attribution: dict[tuple[int, int], int] = {}
+            if self.jacobian == "full":
+                groups = [[i] for i in outs]
+                for jr, _, _ in to_r:
+                    for gi, i in enumerate(outs):
+                        attribution[(jr, gi)] = i
+            else:
+                by_port: dict[str, list[int]] = {}
+                for i in outs:
+                    by_port.setdefault(_port(r_out[i]), []).append(i)
+                n_groups = max(len(v) for v in by_port.values())
+                groups = [[os_[k] for os_ in by_port.values() if k < len(os_)] for k in range(n_groups)]
+                for jr, _, _ in to_r:
+                    for k, i in enumerate(by_port.get(_port(r_in[jr]), [])):
+                        attribution[(jr, k)] = i
+            self._prov.append(_Provider(p, outs, to_r, groups, attribution))
+        if not self._prov:
+            raise BadInput(f"linear-implicit: no unit both drives and is driven by the receiver "
+                           f"{core.unit_names[r]!r}", field="algorithm.receiver")
+        pairs = [(r_in[jr], r_out[i]) for pr in self._prov for (jr, _), i in pr.attribution.items()]
+        problems = core.units[r].input_law_problems(sorted(set(pairs)))
+        if problems:
+            raise BadInput("linear-implicit: " + "; ".join(problems)
+                           + (" (jacobian: ports keeps only same-port terms)" if self.jacobian == "full" else ""),
+                           field="algorithm.jacobian")
+        self._jac: list[dict[tuple[int, int], float]] = [{} for _ in self._prov]
+
+    def _receiver_name_from_core(self, core: "Core") -> str:
+        if self.receiver is not None:
+            return self.receiver
+        takers = [u.name for u in core.units if getattr(u, "accepts_input_law", False)]
+        return takers[0]
+
+    # ---------------------------------------------------------------- stepping
+    def _held(self, core: "Core", u: int, cur: list[list[Any]]) -> list[Any]:
+        """Unit u's inputs held at the sources' outputs ``cur`` (plus the energy correction)."""
+        vals = list(core.inputs[u])
+        for j, (s, i, g, o, real, ident) in enumerate(core.routes[u]):
+            x = cur[s][i]
+            vals[j] = x if ident else g * x + o
+        if core.apply_correction:
+            for j, k, which in core.unit_ports[u]:
+                vals[j] += core.port_delta_b[k] if which else core.port_delta[k]
+        return vals
+
+    def _run(self, core: "Core", u: int, cur: list[list[Any]], y_end: list[Any], t: float, hh: float,
+             depth: int) -> None:
+        """Step unit u over [t, t + hh] with the receiver going from ``cur`` to ``y_end``, its
+        inputs formed as the master forms them: over a whole macro step (depth 0) by
+        core.advance (extrapolation, sub-steps), else in as many sub-steps of the same
+        length, inputs at the end (constant) or interpolated (otherwise)."""
+        r = self._r
+        if depth == 0:
+            saved = list(core.hist[r])
+            core.publish(r, y_end)
+            try:
+                core.advance(u, t, hh)
+            finally:
+                core.hist[r][:] = saved
+                core.fresh[r] = False
+            return
+        new = list(cur)
+        new[r] = y_end
+        end = self._held(core, u, new)
+        start = self._held(core, u, cur)
+        m = max(1, int(round(core.sub[u] * hh / self._h)))
+        hs = hh / m
+        setter, step = core.setters[u], core.steppers[u]
+        for k in range(m):
+            if core.order == 0:
+                vals = end
+            else:
+                w = (k + 0.5) / m
+                vals = [a + w * (b - a) if isinstance(a, float) else b for a, b in zip(start, end)]
+            if k == 0 or core.order > 0:
+                core.inputs[u][:] = vals
+                setter(vals)
+            step(t + k * hs, hs)
+
+    def _predict(self, core: "Core", cur: list[list[Any]], hh: float) -> list[Any]:
+        """The receiver's outputs after hh (s), extrapolated linearly from its last two samples."""
+        hs = core.hist[self._r]
+        y = list(cur[self._r])
+        if len(hs) < 2:
+            return y
+        f = hh / self._h
+        return [a + f * (b - c) if isinstance(a, float) else a for a, b, c in zip(y, hs[0], hs[1])]
+
+    def _probe(self, core: "Core", k: int, cur: list[list[Any]], y_hat: list[Any], t: float, h: float,
+               depth: int, refresh: bool) -> list[Any]:
+        """Prediction (and, if refresh, the Jacobian) of provider k over [t, t + h] on the
+        receiver's predicted outputs y_hat; the provider is left where it was. Returns its
+        predicted outputs."""
+        pr = self._prov[k]
+        p = pr.unit
+        unit = core.units[p]
+        read = core.getters[p]
+        token = unit.save_state()
+        try:
+            self._run(core, p, cur, y_hat, t, h, depth)
+            pred = read()
+            self.probes_total += 1
+            if refresh:
+                jac = self._jac[k]
+                jac.clear()
+                for gi, group in enumerate(pr.groups):
+                    unit.restore_state(token)
+                    y = list(y_hat)
+                    delta = {}
+                    for i in group:
+                        d = self.perturbation * max(abs(y[i]), 1.0)
+                        y[i] += d
+                        delta[i] = d
+                    self._run(core, p, cur, y, t, h, depth)
+                    out = read()
+                    self.probes_total += 1
+                    for jr, ip, gf in pr.to_r:
+                        i = pr.attribution.get((jr, gi))
+                        if i is not None:
+                            jac[(jr, i)] = gf * (out[ip] - pred[ip]) / delta[i]
+            unit.restore_state(token)
+        finally:
+            core.free_state(p, token)
+        return pred
+
+    def _law(self, core: "Core", cur: list[list[Any]], t: float, h: float, depth: int, refresh: bool):
+        """The receiver's law over [t, t + h] and, per receiver input slot, (rate, [(output, g)])."""
+        r = self._r
+        r_in, r_out = core.in_names[r], core.out_names[r]
+        y_r = cur[r]
+        y_hat = self._predict(core, cur, h)
+        terms, rates, parts = [], [], {}
+        for k, pr in enumerate(self._prov):
+            pred = self._probe(core, k, cur, y_hat, t, h, depth, refresh)
+            now = cur[pr.unit]
+            for jr, ip, gf in pr.to_r:
+                parts[jr] = [gf * (pred[ip] - now[ip]) / h, []]
+            for (jr, i), g in self._jac[k].items():
+                terms.append((r_in[jr], r_out[i], g, y_r[i]))
+                parts[jr][0] -= g * (y_hat[i] - y_r[i]) / h
+                parts[jr][1].append((i, g))
+        rates = [(r_in[jr], v[0]) for jr, v in parts.items()]
+        return InputLaw(terms=tuple(terms), rates=tuple(rates), t_start_s=t), parts
+
+    def _interval(self, core: "Core", t: float, g: float, j0: int, j1: int, cur: list[list[Any]],
+                  depth: int, refresh: bool) -> list[list[Any]]:
+        """Step every unit over [t + j0 g, t + j1 g] from outputs ``cur``; returns the outputs at
+        the end. Splits the interval in two (rolling every unit back) while the law's force at
+        the end misses the providers' by more than the tolerance."""
+        r = self._r
+        units = core.units
+        nu = core.n_units
+        ta, hh = t + j0 * g, (j1 - j0) * g
+        split_ok = depth < self.max_refinements and j1 - j0 >= 2
+        tokens = [units[u].save_state() for u in range(nu)] if split_ok else None
+        try:
+            law, parts = self._law(core, cur, ta, hh, depth, refresh or depth > 0)
+            held = self._held(core, r, cur)
+            core.inputs[r][:] = held
+            if core.setters[r] is not None:
+                core.setters[r](held)
+            units[r].set_input_law(law)
+            m = core.sub[r] if depth == 0 else 1
+            hs = hh / m
+            for q in range(m):
+                core.steppers[r](ta + q * hs, hs)
+            new = list(cur)
+            new[r] = core.read(r)
+            for u in range(nu):
+                if u != r:
+                    self._run(core, u, cur, new[r], ta, hh, depth)
+                    new[u] = core.read(u)
+            if split_ok and self._defect(core, cur, new, held, parts, hh) > 1.0:
+                for u in range(nu):
+                    units[u].restore_state(tokens[u])
+                self.refinements += 1
+                jm = (j0 + j1) // 2
+                mid = self._interval(core, t, g, j0, jm, cur, depth + 1, refresh)
+                return self._interval(core, t, g, jm, j1, mid, depth + 1, refresh)
+            return new
+        finally:
+            if tokens is not None:
+                for u in range(nu):
+                    core.free_state(u, tokens[u])
+
+    def _defect(self, core: "Core", cur, new, held, parts, hh: float) -> float:
+        """Largest miss of the law, relative to (rel |output| + abs): at the interval's end (law's
+        input vs the providers' output there) and over it (the mean input the receiver applied
+        vs the trapezoidal mean of the providers' outputs: an impulse the law gave or withheld,
+        e.g. a linearised stop pulling before contact)."""
+        worst = 0.0
+        r = self._r
+        applied = core.units[r].applied_inputs(core.in_names[r])
+        rel, ab = self.refine_rel_tol, self.refine_abs_tol
+        for k, pr in enumerate(self._prov):
+            for jr, i, gf in pr.to_r:
+                rate, terms = parts[jr]
+                law_end = held[jr] + rate * hh + sum(c * (new[r][o] - cur[r][o]) for o, c in terms)
+                actual = held[jr] + gf * (new[pr.unit][i] - cur[pr.unit][i])
+                mean = held[jr] + 0.5 * gf * (new[pr.unit][i] - cur[pr.unit][i])
+                scale = rel * max(abs(actual), abs(held[jr])) + ab
+                worst = max(worst, abs(law_end - actual) / scale, abs(applied[jr] - mean) / scale)
+        return worst
+
+    def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
+        r = self._r
+        refresh = n % self.refresh_every == 0 or not any(self._jac)
+        cur = [core.hist[u][0] for u in range(core.n_units)]
+        self._h = h
+        g = self._granule(core, h)
+        new = self._interval(core, t, g, 0, int(round(h / g)), cur, 0, refresh)
+        for u in range(core.n_units):
+            core.publish(u, new[u])
+        # what the receiver actually applied over its last interval (recorder and energy ports see it)
+        core.inputs[r][:] = core.units[r].applied_inputs(core.in_names[r])
+        core.end_macro_step()
+
+    def _granule(self, core: "Core", h: float) -> float:
+        """Smallest piece a macro step may be split into: the receiver's own step if it has one."""
+        g = self._g.get(h)
+        if g is None:
+            own = getattr(core.units[self._r], "step_granule_s", None)
+            if own:
+                m = int(round(h / own))
+                g = h / m if m >= 1 and abs(m * own - h) <= 1e-9 * h else h
+            else:
+                g = h / (2 ** self.max_refinements)
+            self._g[h] = g
+        return g
+
+    def describe(self) -> dict:
+        return {"name": self.name, "receiver": self.receiver, "jacobian": self.jacobian,
+                "perturbation": self.perturbation, "refresh_every": self.refresh_every,
+                "max_refinements": self.max_refinements, "refine_rel_tol": self.refine_rel_tol,
+                "refine_abs_tol": self.refine_abs_tol, "probes_total": self.probes_total,
+                "refinements": self.refinements}
