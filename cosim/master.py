@@ -205,6 +205,7 @@ class Core:
         self.ev_inputs = [[_start(vars_[u.name][n]) for n in names] for u, names in zip(self.units, self.ev_names)]
         self.ev_setters: list[Any] = []
         self.routes = routes
+        self.real_slots = [[j for j, r in enumerate(rs) if r[4]] for rs in routes]
         self.in_slot = [{n: j for j, n in enumerate(names)} for names in self.in_names]
         self.getters: list[Any] = []
         self.setters: list[Any] = []
@@ -385,6 +386,23 @@ class Core:
             step(t, h)
             return
         hs = h / m
+        if setter is not None and self.order == 1:
+            # linear: the mean over a sub-step is the line's value at its middle; two
+            # evaluations per macro step instead of one per sub-step (Booleans, integers
+            # and uncorrected slots are not interpolated)
+            p1 = list(self.compute_inputs(u, 0.0, 0.5))
+            p3 = self.compute_inputs(u, 0.5, 1.0)
+            vals = list(p3)
+            real = self.real_slots[u]
+            slope = [2.0 * (p3[j] - p1[j]) for j in real]
+            for k in range(m):
+                w = (k + 0.5) / m - 0.25
+                for j, d in zip(real, slope):
+                    vals[j] = p1[j] + w * d
+                setter(vals)
+                step(t + k * hs, hs)
+            self.inputs[u][:] = vals
+            return
         for k in range(m):
             if setter is not None and (k == 0 or self.order > 0):
                 setter(self.compute_inputs(u, k / m, (k + 1) / m))
