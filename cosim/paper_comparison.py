@@ -32,6 +32,8 @@ __all__ = [
     "active_window",
     "ef_sensitivity",
     "check_table",
+    "oil_metrics",
+    "oil_table",
     "run_settings",
     "PAPER",
     "CRITERIA",
@@ -442,6 +444,116 @@ def run_settings(data: SweepData | None) -> str:
             f"end time {m.get('end_time_s')} s, EF window {win} s")
 
 
+OIL_NOTE = ("Per case, from its recorded series over its EF window: the share of time the six oil "
+            "chambers sit at the cavitation pressure (mean over the cylinders); the largest oil force "
+            "against compression and against extension (any cylinder; the oil's part of the strut force, "
+            "-(p_oil - p_tank) A2, from its static value at tank pressure); the energy the oil takes out "
+            "while the cylinders compress and while they extend (integral of that force times the "
+            "cylinder velocity, all six cylinders).")
+
+
+def oil_metrics(case_dir: str | Path) -> dict[str, float] | None:
+    """What the damping pipes do in one case's cylinders (from its timeseries.parquet).
+
+    Returns cav_pct (% of the EF window the oil chambers sit at the cavitation pressure,
+    mean over the cylinders), f_comp / f_ext (N: largest oil force against compression /
+    extension, any cylinder; the oil's part of the strut force -(p_oil - p_tank) A2),
+    e_comp / e_ext (J: the energy that force takes out while the cylinders compress /
+    extend, all cylinders); None without the series. Parameters (bore, rod, tank and
+    cavitation pressure) from the case's scenario.yaml over the FMU's defaults.
+    """
+    import numpy as np
+    import yaml
+
+    case_dir = Path(case_dir)
+    path = case_dir / "timeseries.parquet"
+    if not path.exists():
+        return None
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    cols = [f"{u}.cylinder[{i}].{s}" for i in range(1, 7)
+            for u, s in (("hydraulics", "p_oil"), ("chassis", "velocity"))]
+    have = set(pq.read_schema(path).names)
+    if "time" not in have or not all(c in have for c in cols):
+        return None
+    from fmus.params import CircuitParameters
+
+    par = {k: f.default for k, f in CircuitParameters.model_fields.items()}
+    try:
+        sc = yaml.safe_load((case_dir / "scenario.yaml").read_text()) or {}
+        par.update(((sc.get("units") or {}).get("hydraulics") or {}).get("parameters") or {})
+    except (OSError, ValueError):
+        pass
+    try:
+        w = json.loads((case_dir / "summary.json").read_text()).get("ride_window_s")
+    except (OSError, ValueError):
+        w = None
+    df = pd.read_parquet(path, columns=["time", *cols])
+    t = df["time"].to_numpy()
+    t0 = w[0] if w and w[0] is not None else t[0]
+    t1 = w[1] if w and w[1] is not None else t[-1]
+    m = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+    dt = np.gradient(t)[m]
+    a2 = 0.25 * math.pi * (float(par["bore_diameter"]) ** 2 - float(par["rod_diameter"]) ** 2)
+    p_tank, p_cav = float(par["tank_pressure"]), float(par["cavitation_pressure"])
+    cav, f_comp, f_ext, e_comp, e_ext = [], 0.0, 0.0, 0.0, 0.0
+    for i in range(1, 7):
+        po = df[f"hydraulics.cylinder[{i}].p_oil"].to_numpy()[m]
+        v = df[f"chassis.cylinder[{i}].velocity"].to_numpy()[m]
+        f = -(po - p_tank) * a2
+        cav.append(float(np.mean(po <= p_cav * (1.0 + 1e-6))))
+        f_comp, f_ext = max(f_comp, float(f.max())), max(f_ext, float(-f.min()))
+        pw = f * v * dt
+        e_comp += float(pw[v > 0].sum())
+        e_ext += float(pw[v < 0].sum())
+    return {"cav_pct": 100.0 * float(np.mean(cav)), "f_comp": f_comp, "f_ext": f_ext,
+            "e_comp": e_comp, "e_ext": e_ext}
+
+
+def _sweep_rows(folder: Path) -> tuple[list[str], list[dict[str, str]]]:
+    import csv
+
+    with (folder / "sweep.csv").open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        rows = list(reader)
+        header = reader.fieldnames or []
+    return header[: header.index("scenario")], rows
+
+
+def oil_table(folder: str | Path) -> list[str]:
+    """Markdown table of oil_metrics for every ok case of a sweep folder (sorted by
+    barrier, then the swept values), with its EF; [] without sweep.csv or series."""
+    folder = Path(folder)
+    if not (folder / "sweep.csv").exists():
+        return []
+    params, rows = _sweep_rows(folder)
+
+    def key(r):
+        vals = []
+        for c in params:
+            try:
+                vals.append((0, float(r[c]), ""))
+            except (TypeError, ValueError):
+                vals.append((1, 0.0, str(r[c])))
+        return (BARRIERS.index(r["scenario"]) if r["scenario"] in BARRIERS else len(BARRIERS), r["scenario"], vals)
+
+    out = ["| " + " | ".join([*(c.split(".")[-1] for c in params), "scenario", "EF",
+                               "chambers at p_cav (% of time)", "oil force against compression, max (N)",
+                               "oil force against extension, max (N)", "oil energy in compression (J)",
+                               "oil energy in extension (J)"]) + " |",
+           "|" + "---|" * (len(params) + 7)]
+    for r in sorted((r for r in rows if r.get("status") == "ok"), key=key):
+        om = oil_metrics(folder / "cases" / r.get("case", ""))
+        if om is None:
+            continue
+        ef = _fmt(float(r["EF"])) if r.get("EF") else "n/a"
+        out.append("| " + " | ".join([*(str(r[c]) for c in params), r["scenario"], ef, f"{om['cav_pct']:.1f}",
+                                       f"{om['f_comp']:.0f}", f"{om['f_ext']:.0f}", f"{om['e_comp']:.0f}",
+                                       f"{om['e_ext']:.0f}"]) + " |")
+    return out if len(out) > 2 else []
+
+
 def check_table(folder: str | Path) -> list[str]:
     """Markdown table of a check sweep's rows (every status): its swept columns,
     scenario, EF, peak bounce acceleration, breakdown count, wall time, status."""
@@ -476,11 +588,12 @@ def check_table(folder: str | Path) -> list[str]:
 def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Path,
                     sources: Mapping[str, str], preamble: str = "",
                     checks: Mapping[str, str | Path] | None = None,
-                    sensitivity: list[str] | None = None) -> str:
+                    sensitivity: list[str] | None = None, oil: list[str] | None = None) -> str:
     """The comparison document. figures: image files (linked relative to doc_dir);
     sources: sweep name -> where its results came from (folder, command); checks:
-    title -> folder of a check sweep (runs that show why we disagree), shown as tables;
-    sensitivity: the lines of ef_sensitivity's table."""
+    title -> folder of a check sweep (runs that show why we disagree), shown as tables
+    (its cases' oil_table below each); sensitivity: the lines of ef_sensitivity's table;
+    oil: the lines of the diameter sweep's oil_table."""
     agree = sum(1 for v in verdicts if v.agrees)
     total = sum(1 for v in verdicts if v.agrees is not None)
     lines = [
@@ -521,10 +634,16 @@ def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Pa
                   "the run used, over the traverse only (from 0.5 s before the first to 0.5 s after the last "
                   "sample with |bounce acceleration| above 5 % of its peak), and on 10 ms block means "
                   "(a coarser output rate, as a plotted or sampled signal would be).", "", *sensitivity, ""]
+    if oil:
+        lines += ["## What the pipe does in the cylinders (diameter sweep, re-evaluated)", "",
+                  OIL_NOTE, "", *oil, ""]
     if checks:
         lines += ["## Checks (runs behind the explanations)", ""]
         for title, folder in checks.items():
             lines += [f"### {title}", "", f"From `{folder}`:", "", *check_table(folder), ""]
+            oil_rows = oil_table(folder)
+            if oil_rows:
+                lines += ["In the cylinders (as in \"What the pipe does in the cylinders\"):", "", *oil_rows, ""]
     if figures:
         lines += ["## Figures", ""]
         for f in figures:
@@ -674,5 +793,6 @@ def generate(
     out_md.parent.mkdir(parents=True, exist_ok=True)
     out_md.write_text(render_markdown(verdicts, figures=figs, doc_dir=out_md.parent, sources=src,
                                       preamble=preamble, checks=checks,
-                                      sensitivity=ef_sensitivity(sweeps.get("diameter"), [0.0015, 0.006, 0.012])))
+                                      sensitivity=ef_sensitivity(sweeps.get("diameter"), [0.0015, 0.006, 0.012]),
+                                      oil=oil_table(dirs["diameter"]) if "diameter" in dirs else None))
     return out_md, verdicts

@@ -146,3 +146,35 @@ def test_ride_ef_of_sines_is_eight_and_active_window_finds_the_burst():
     # a quiet stretch inflates CF: the burst over 19 s vs over its own 4 s, CF^2 ratio ~ 19/4
     whole = ride_ef(burst, window_s=(1.0, 20.0)) - ride_ef(df, window_s=(1.0, 20.0)) + 2.0
     assert whole == pytest.approx(2.0 * 19.0 / 4.0, rel=0.05)
+
+
+def test_oil_table_reads_cavitation_forces_and_energies_from_the_series(tmp_path):
+    import math
+
+    import yaml
+
+    from cosim.paper_comparison import oil_metrics, oil_table
+
+    t = np.arange(0.0, 4.0 + 1e-9, 1e-3)
+    v = np.where(t < 2.0, 0.1, -0.1)                      # compress for 2 s, then extend
+    p_oil = np.where(t < 2.0, 5e3, 101325.0 + 1e6)        # cavitating, then 1 MPa above the tank
+    series = {"time": t}
+    for i in range(1, 7):
+        series[f"hydraulics.cylinder[{i}].p_oil"] = p_oil
+        series[f"chassis.cylinder[{i}].velocity"] = v
+    folder = tmp_path / "sweep"
+    _write(folder, DIAMETER, [{"scenario": "trapezoid", DIAMETER: 0.0015, "EF": 10.0}])
+    case = folder / "cases" / "trapezoid__0.0015"
+    case.mkdir(parents=True)
+    pd.DataFrame(series).to_parquet(case / "timeseries.parquet")
+    (case / "scenario.yaml").write_text(yaml.safe_dump({"units": {"hydraulics": {"parameters": {}}}}))
+    (case / "summary.json").write_text(json.dumps({"ride_window_s": [1.0, 3.0]}))
+    a2 = 0.25 * math.pi * (0.06**2 - 0.05**2)
+    om = oil_metrics(case)
+    assert om["cav_pct"] == pytest.approx(50.0, abs=0.1)             # window 1-3 s, half of it cavitating
+    assert om["f_comp"] == pytest.approx((101325.0 - 5e3) * a2)      # the cavitation cap, ~83 N
+    assert om["f_ext"] == pytest.approx(1e6 * a2)
+    assert om["e_comp"] == pytest.approx(6 * (101325.0 - 5e3) * a2 * 0.1 * 1.0, rel=2e-3)
+    assert om["e_ext"] == pytest.approx(6 * 1e6 * a2 * 0.1 * 1.0, rel=2e-3)
+    lines = oil_table(folder)
+    assert len(lines) == 3 and lines[2].startswith("| 0.0015 | trapezoid | 10.00 | 50.0 | 83 | 864 |")
