@@ -46,14 +46,15 @@ preamble: |
      damper with free compression (and free travel back while the cavity closes); the
      oil takes no more energy out at 1.5 mm than at 3 mm, and the gas spring meets the
      bumps as it does with a wide pipe. In the paper's model, which lets the pressure
-     go below zero, the 1.5 mm pipe can resist both strokes. Check "diameter with suction headroom before cavitation" gives the
-     chambers that headroom (tank at 1.1 and 3.1 MPa, gas pre-charge raised to keep the
-     static force; the spring is then stiffer and the bottom stops are reached less or
-     not at all, which lowers EF at 6 and 12 mm): the oil then resists compression up
-     to the new cap, its energy in compression grows several-fold at 1.5 and 3 mm, and
-     EF at 1.5 and 3 mm lies clearly above EF at 4.5 to 12 mm on the step at both
-     pressures and on the trapezoid at 3.1 MPa: the paper's fall to ~6 mm. It is not the
-     paper's shape in detail: the highest EF is at 3 mm (whose chambers hardly cavitate
+     go below zero, the 1.5 mm pipe can resist both strokes. Check "diameter with
+     suction headroom before cavitation" gives the chambers that headroom (tank at 1.1
+     and 3.1 MPa, gas pre-charge raised to keep the static force; the spring is then
+     stiffer and the bottom stops are reached less or not at all, which lowers EF at 6
+     and 12 mm): the oil then resists compression up to the new cap, its energy in
+     compression grows several-fold at 1.5 and 3 mm, and EF at 1.5 and 3 mm lies
+     clearly above EF at 4.5 to 12 mm on the step at both pressures and on the
+     trapezoid at 3.1 MPa: the paper's fall to ~6 mm. It is not the paper's shape in
+     detail: the highest EF is at 3 mm (whose chambers hardly cavitate
      any more, while at 1.5 mm they still do for part of the run), and at 1.1 MPa the
      trapezoid shows no fall.
 d_trend_trapezoid: |
@@ -63,9 +64,9 @@ d_trend_trapezoid: |
   episodes (one at 3 mm, four from 4.5 mm on) are not the reason: with the stroke
   doubled (no stops) EF at 1.5 mm is below that at 3 and 6 mm. The reason is the
   cavitating oil chamber (preamble point 3): the 1.5 mm pipe resists compression no
-  more than a wide one. With suction headroom (check "diameter with suction headroom before
-  cavitation", tank at 3.1 MPa) EF at 1.5 and 3 mm lies clearly above EF at 4.5 to
-  12 mm; at 1.1 MPa the trapezoid's curve stays flat.
+  more than a wide one. With suction headroom (check "diameter with suction headroom
+  before cavitation", tank at 3.1 MPa) EF at 1.5 and 3 mm lies clearly above EF at
+  4.5 to 12 mm; at 1.1 MPa the trapezoid's curve stays flat.
 d_trend_step: |
   Reversed: EF is lowest at 1.5 mm, the only diameter without bottom-stop breakdowns
   when the wheels drop off the 200 mm step, and rises with d up to 9 mm as the impacts
