@@ -26,7 +26,28 @@ from cosim.observers.base import Observer
 __all__ = ["Recorder", "MemoryRecorder", "read_recording"]
 
 
-class MemoryRecorder(Observer):
+class _Columns:
+    """The column subset a recorder keeps: all (wanted None) or the named ones, in that order."""
+
+    wanted: list[str] | None
+    columns: list[str]
+    _idx: list[int] | None
+
+    def needs(self, available: list[str]) -> list[str] | None:
+        return None if self.wanted is None else list(self.wanted)
+
+    def _select(self, info: Any) -> None:
+        if self.wanted is None:
+            self.columns = list(info.columns)
+            self._idx = None
+        else:
+            from cosim.observers.base import column_index
+
+            self._idx = [column_index(info.columns, c, type(self).__name__) for c in self.wanted]
+            self.columns = list(self.wanted)
+
+
+class MemoryRecorder(_Columns, Observer):
     """Keeps every row (or only ``columns``) in memory; ``frame()`` gives a pandas DataFrame."""
 
     def __init__(self, columns: list[str] | None = None) -> None:
@@ -36,18 +57,8 @@ class MemoryRecorder(Observer):
         self._idx: list[int] | None = None
         self.result: Any = None
 
-    def needs(self, available: list[str]) -> list[str] | None:
-        return None if self.wanted is None else list(self.wanted)
-
     def start(self, info: Any) -> None:
-        if self.wanted is None:
-            self.columns = list(info.columns)
-            self._idx = None
-        else:
-            from cosim.observers.base import column_index
-
-            self._idx = [column_index(info.columns, c, "MemoryRecorder") for c in self.wanted]
-            self.columns = list(self.wanted)
+        self._select(info)
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
         if self._idx is None:
@@ -68,7 +79,7 @@ class MemoryRecorder(Observer):
         return pd.DataFrame(self.rows, columns=self.columns)
 
 
-class Recorder(Observer):
+class Recorder(_Columns, Observer):
     """Streams rows to ``path`` (``.csv`` or ``.parquet``, chosen by suffix or ``format``).
 
     path: output file; flush_every: rows per chunk (>= 1); columns: subset to record
@@ -102,18 +113,8 @@ class Recorder(Observer):
         self._parts: Path | None = None
         self._nparts = 0
 
-    def needs(self, available: list[str]) -> list[str] | None:
-        return None if self.wanted is None else list(self.wanted)
-
     def start(self, info: Any) -> None:
-        from cosim.observers.base import column_index
-
-        if self.wanted is None:
-            self.columns = list(info.columns)
-            self._idx = None
-        else:
-            self._idx = [column_index(info.columns, c, "Recorder") for c in self.wanted]
-            self.columns = list(self.wanted)
+        self._select(info)
         self._types = [
             (info.variables.get(c).type if info.variables.get(c) is not None else "Real") for c in self.columns
         ]
