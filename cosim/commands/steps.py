@@ -52,8 +52,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                               description=__doc__.splitlines()[0])
     p.add_argument("scenario", type=Path)
     p.add_argument("--macro-steps", required=True, help="comma-separated macro steps (s), e.g. 1e-4,1e-3,1e-2")
-    p.add_argument("--algorithms", default="jacobi,gauss-seidel,iterative",
-                   help="comma-separated: jacobi, gauss-seidel, iterative")
+    p.add_argument("--algorithms", default="jacobi,gauss-seidel,iterative,linear-implicit",
+                   help="comma-separated: jacobi, gauss-seidel, iterative, linear-implicit")
     p.add_argument("--extrapolations", default="constant", help="comma-separated: constant, linear, quadratic")
     p.add_argument("--reference", default=None,
                    help="ALGORITHM[/EXTRAPOLATION][@STEP] (default: iterative, first extrapolation, smallest step)")
