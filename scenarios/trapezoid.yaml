@@ -24,9 +24,11 @@ units:
 connections:
   - default                  # displacement/velocity -> FMU, forces -> chassis
 master:
-  # measured by bench/bench_steps.py on the trapezoid (6 s, reference gauss-seidel/linear
-  # at 0.25 ms): gauss-seidel/constant at 0.5 ms is within 3.7 % (normalised RMS of bounce
-  # and pitch acceleration) at 150 us per step; at 1 ms 24 %; jacobi/constant at 0.5 ms 13 %
+  # measured by `bench/bench_steps.py --fmu-step 0` on the trapezoid (6 s, reference
+  # gauss-seidel/linear at 0.25 ms, error on 10 ms means of bounce and pitch acceleration):
+  # gauss-seidel/constant at 0.5 ms is within 3.1 %; at 1 ms 5.9 %; jacobi/constant at
+  # 0.5 ms 8.6 %. Linear extrapolation is more accurate on average but overshoots where an
+  # end stop's force jumps, which inflates EF. For 2.5 ms steps see linear-implicit (README).
   algorithm: gauss-seidel
   macro_step_s: 5.0e-4
   extrapolation: constant
