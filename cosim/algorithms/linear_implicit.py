@@ -183,6 +183,7 @@ class LinearImplicit(Algorithm):
                            + (" (jacobian: ports keeps only same-port terms)" if self.jacobian == "full" else ""),
                            field="algorithm.jacobian")
         self._jac: list[dict[tuple[int, int], float]] = [{} for _ in self._prov]
+        self._jac_h: list[float] = [0.0 for _ in self._prov]
 
     def _receiver_name_from_core(self, core: "Core") -> str:
         if self.receiver is not None:
@@ -262,6 +263,7 @@ class LinearImplicit(Algorithm):
             if refresh:
                 jac = self._jac[k]
                 jac.clear()
+                self._jac_h[k] = h
                 for gi, group in enumerate(pr.groups):
                     unit.restore_state(token)
                     y = list(y_hat)
@@ -290,7 +292,9 @@ class LinearImplicit(Algorithm):
         y_hat = self._predict(core, cur, h)
         terms, rates, parts = [], [], {}
         for k, pr in enumerate(self._prov):
-            pred = self._probe(core, k, cur, y_hat, t, h, depth, refresh)
+            # a Jacobian is one of the step it was probed over (through the FMU's internal
+            # dynamics it depends on the step length): re-probe for a different length
+            pred = self._probe(core, k, cur, y_hat, t, h, depth, refresh or self._jac_h[k] != h)
             now = cur[pr.unit]
             for jr, ip, gf in pr.to_r:
                 parts[jr] = [gf * (pred[ip] - now[ip]) / h, []]
