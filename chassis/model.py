@@ -103,12 +103,14 @@ class ChassisState:
     restored last can be restored (set_state re-saves it); older ones raise ValueError.
     """
 
-    __slots__ = ("_sid", "python_state", "generation", "__weakref__")
+    __slots__ = ("_sid", "python_state", "generation", "joints", "__weakref__")
 
-    def __init__(self, sid: list[int], python_state: tuple, generation: int) -> None:
+    def __init__(self, sid: list[int] | None, python_state: tuple, generation: int,
+                 joints: tuple | None = None) -> None:
         self._sid = sid
         self.python_state = python_state
         self.generation = generation
+        self.joints = joints
 
 
 class TrackedChassis:
@@ -142,6 +144,7 @@ class TrackedChassis:
         finally:
             os.unlink(path)
         n_j = pb.getNumJoints(self._body, physicsClientId=cid)
+        self._all_joints = list(range(n_j))
         for j in range(n_j):
             pb.setJointMotorControl2(self._body, j, pb.VELOCITY_CONTROL, force=0.0, physicsClientId=cid)
             pb.changeDynamics(self._body, j, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
@@ -308,11 +311,19 @@ class TrackedChassis:
         return self._steps * self._h
 
     def get_state(self) -> ChassisState:
-        """Save the whole state (PyBullet world + held inputs + measured accelerations)."""
+        """Save the whole state (PyBullet world + held inputs + measured accelerations).
+
+        Band: the PyBullet world holds no contacts (the band's are computed here), so its
+        state is the joints' positions and velocities (3 us; pybullet.saveState costs
+        ~700 us, more than ten physics steps); replay stays bit-exact (tests/chassis).
+        Chain: pybullet.saveState (contacts and solver caches)."""
         impl = self._impl.save()  # before saveState: the chain drops its contact caches here
-        sid = [pb.saveState(physicsClientId=self._cid)]
         py = (self._st.copy(), list(self._inputs), list(self._acc), self._steps, impl, self._law,
               self._applied.copy())
+        if self.track == "band":
+            js = pb.getJointStates(self._body, self._all_joints, physicsClientId=self._cid)
+            return ChassisState(None, py, self._impl.generation, tuple((j[0], j[1]) for j in js))
+        sid = [pb.saveState(physicsClientId=self._cid)]
         token = ChassisState(sid, py, self._impl.generation)
         weakref.finalize(token, _remove_state, self._cid, sid)
         return token
@@ -322,7 +333,11 @@ class TrackedChassis:
         if token.generation != self._impl.generation:
             raise ValueError("chain chassis: only the state saved or restored last can be restored "
                              "(save a new one with get_state)")
-        pb.restoreState(stateId=token._sid[0], physicsClientId=self._cid)
+        if token._sid is None:
+            for j, (q, qd) in zip(self._all_joints, token.joints):
+                pb.resetJointState(self._body, j, q, qd, physicsClientId=self._cid)
+        else:
+            pb.restoreState(stateId=token._sid[0], physicsClientId=self._cid)
         st, inputs, acc, steps, impl, law, applied = token.python_state
         self._law = law
         self._applied[:] = applied

@@ -13,6 +13,7 @@ Failures inside the chassis (a bad value, a step it refuses) become
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -104,6 +105,7 @@ class ChassisUnit(UnitBase):
         return setter
 
     @staticmethod
+    @lru_cache(maxsize=256)
     def _law_slot(inp: str, out: str) -> tuple[int, int] | None:
         """(force slot 0..6, 0 displacement / 1 velocity) of a supported law term, else None."""
         port, _, q = inp.rpartition(".")
