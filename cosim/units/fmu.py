@@ -18,7 +18,9 @@ Libraries: each FMU file is extracted once per process (into a temporary folder
 ``cosim-fmu-<pid>-*`` removed at exit, or by a later process once <pid> is gone) and its shared library is never unloaded, because unloading and reloading
 pythonfmu libraries in one process segfaults intermittently in dlclose (see
 docs of the FMI probe); a second unit of the same FMU shares the loaded library.
-``terminate`` frees the instance only.
+``terminate`` frees the instance only. Before the process exits, pythonfmu libraries get
+their static interpreter state emptied (:mod:`cosim.units.fmu_exit`: without it their exit
+handlers release a freed block and corrupt the heap).
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ from typing import Any
 
 from cosim.connections import closest
 from cosim.errors import BadInput, FMICallError, FMUError, UnitError
+from cosim.units import fmu_exit as _fmu_exit
 from cosim.units.base import UnitBase, Value, VariableInfo
 
 __all__ = ["FMUUnit", "read_fmu_variables"]
@@ -64,6 +67,10 @@ def _cleanup() -> None:
 
 
 atexit.register(_cleanup)
+# empties pythonfmu's static interpreter state before the C exit handlers (registered
+# after _cleanup, so it runs first): the root cause of heap corruption at exit, see
+# cosim/units/fmu_exit.py
+_fmu_exit.install()
 
 
 def _pid_alive(pid: int) -> bool:

@@ -3,7 +3,11 @@
 Regression: before the slave warmed its numba kernels on a thread of their own, about
 one host process in three aborted at exit with heap corruption ("corrupted double-linked
 list"), even after terminating and freeing the instance. Eight clean exits in a row
-would happen by chance with probability (2/3)^8 < 4 % under the old behaviour."""
+would happen by chance with probability (2/3)^8 < 4 % under the old behaviour. The cause
+found later is pythonfmu's exit-time double release (docs/architecture.md, "Native
+exit"); the warm-up thread most likely only moved the heap layout so that glibc stopped
+noticing. This host uses plain fmpy, without cosim.units.fmu_exit's fix
+(tests/cosim/test_fmu_exit.py)."""
 from __future__ import annotations
 
 import os
