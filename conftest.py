@@ -6,7 +6,7 @@ ecospy) and never unloads them (fmi-notes: dlclose is unsafe). Seen on a fresh c
 tests passed, then the interpreter aborted at exit ("corrupted double-linked list" in a
 shared library's exit handler), turning a green run into exit code 134. The cause is
 pythonfmu's exporter (a second release of its static interpreter state at exit, see
-cosim/units/fmu_exit.py); its fix is installed here for every library the tests load
+fmus/pythonfmu_exit.py); its fix is installed here for every library the tests load
 (also through fmpy directly), at Python exit. As a second guard the process still leaves
 with os._exit once pytest has reported, skipping the native exit handlers; the exit
 status is pytest's own. Set COSIM_TESTS_NATIVE_EXIT=1 to exit normally (then only the

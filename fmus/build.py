@@ -31,6 +31,7 @@ _HERE = Path(__file__).resolve().parent
 _PHYSICS = _HERE / "physics"
 _SLAVE = _HERE / "slave" / "hydropneumatic_slave.py"
 _LOADER = _HERE / "slave" / "physics_loader.py"
+_EXIT = _HERE / "pythonfmu_exit.py"  # bundled as pythonfmu_exit.py: the slaves' exit fix
 _RUNTIME_REQUIREMENTS = "numpy\nnumba\n"
 
 # SI base-unit exponents of every unit the FMU declares (FMI 2.0 UnitDefinitions)
@@ -56,7 +57,8 @@ def _physics_files() -> list[Path]:
 
 
 def stage_physics(stage: Path, pkg: str) -> tuple[list[Path], str]:
-    """Copy the physics package (as pkg) and its loader into a build's staging folder.
+    """Copy the physics package (as pkg), its loader and pythonfmu_exit.py into a build's
+    staging folder.
 
     Returns (project files to bundle, the loader's module name for the manifest).
     """
@@ -65,13 +67,14 @@ def stage_physics(stage: Path, pkg: str) -> tuple[list[Path], str]:
         shutil.copy2(f, stage / pkg / f.name)
     loader = f"{pkg}_loader"
     shutil.copy2(_LOADER, stage / f"{loader}.py")
-    return [stage / pkg, stage / f"{loader}.py"], loader
+    shutil.copy2(_EXIT, stage / _EXIT.name)
+    return [stage / pkg, stage / f"{loader}.py", stage / _EXIT.name], loader
 
 
 def source_digest() -> str:
     """Hash of everything that defines the FMU's behaviour (physics, slave, parameters)."""
     h = hashlib.sha256()
-    for f in [*_physics_files(), _SLAVE, _LOADER]:
+    for f in [*_physics_files(), _SLAVE, _LOADER, _EXIT]:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     h.update(json.dumps(parameter_table(), sort_keys=True).encode())

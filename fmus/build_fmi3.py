@@ -16,7 +16,7 @@ import zipfile
 from pathlib import Path
 
 from cosim.errors import FMUError
-from fmus.build import _LOADER, UNIT_EXPONENTS, _physics_files, run_fmu_builder, source_digest, stage_physics
+from fmus.build import _EXIT, _LOADER, UNIT_EXPONENTS, _physics_files, run_fmu_builder, source_digest, stage_physics
 from fmus.params import parameter_table
 from fmus.physics.interface import INPUTS, OUTPUTS
 
@@ -30,7 +30,7 @@ _RUNTIME_REQUIREMENTS = "numpy\nnumba\n"
 def source_digest3() -> str:
     """Hash of everything that defines the FMI 3.0 FMU (physics, slave, parameters)."""
     h = hashlib.sha256()
-    for f in [*_physics_files(), _LOADER, _SLAVE3]:
+    for f in [*_physics_files(), _LOADER, _EXIT, _SLAVE3]:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     h.update(json.dumps(parameter_table(), sort_keys=True).encode())

@@ -1,5 +1,8 @@
 """Release pythonfmu's interpreter state before the process exits (Linux).
 
+Dependency-free: bundled into our FMUs' resources (as ``pythonfmu_exit.py``; the slaves call
+:func:`install_for_python_host`) and used by the master (``cosim.units.fmu_exit``).
+
 The root cause of the "corrupted double-linked list" abort (exit 134) seen at the exit of
 processes that ran pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) FMUs, e.g. the test
 process: both exporters' libpythonfmu-export keep a static
@@ -20,9 +23,8 @@ pythonfmu library while its shared_ptr is still alive: the library then holds an
 shared_ptr, and the exit-time destructor and onLibraryUnload both find nothing to
 release. It is what the library does itself on dlclose; instances still alive keep their
 own reference to the state, so it is safe at any time after the last FMI call of the
-process. :func:`install` registers it with :mod:`atexit` (Python's exit handlers run
-before the C library's). We never dlclose FMU libraries (docs/architecture.md), so this
-is the only place it happens.
+process (a later instantiate makes a new state). :func:`install` registers it with
+:mod:`atexit` (Python's exit handlers run before the C library's).
 """
 from __future__ import annotations
 
@@ -31,7 +33,7 @@ import ctypes
 import os
 import sys
 
-__all__ = ["release_pythonfmu_states", "install", "loaded_pythonfmu_libraries"]
+__all__ = ["release_pythonfmu_states", "install", "install_for_python_host", "loaded_pythonfmu_libraries"]
 
 _SYMBOL = "finalizePythonInterpreter"  # extern "C" in pythonfmu's and pythonfmu3's exporter
 _INSTALLED = False
@@ -97,3 +99,15 @@ def install() -> None:
     if not _INSTALLED:
         _INSTALLED = True
         atexit.register(release_pythonfmu_states)
+
+
+def install_for_python_host() -> bool:
+    """:func:`install` if this process is a Python program (python script, -c, pytest...):
+    then Python's exit handlers run before exit(). Not when Python is embedded (e.g. by
+    pythonfmu itself in a C/C++ master: sys.orig_argv is empty there), where the
+    interpreter is finalized from pythonfmu's own PyState teardown. Returns whether it
+    installed."""
+    if not getattr(sys, "orig_argv", None):
+        return False
+    install()
+    return True

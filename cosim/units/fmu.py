@@ -19,7 +19,7 @@ Libraries: each FMU file is extracted once per process (into a temporary folder
 pythonfmu libraries in one process segfaults intermittently in dlclose (see
 docs of the FMI probe); a second unit of the same FMU shares the loaded library.
 ``terminate`` frees the instance only. Before the process exits, pythonfmu libraries get
-their static interpreter state emptied (:mod:`cosim.units.fmu_exit`: without it their exit
+their static interpreter state emptied (:mod:`fmus.pythonfmu_exit`: without it their exit
 handlers release a freed block and corrupt the heap).
 """
 from __future__ import annotations
@@ -69,7 +69,7 @@ def _cleanup() -> None:
 atexit.register(_cleanup)
 # empties pythonfmu's static interpreter state before the C exit handlers (registered
 # after _cleanup, so it runs first): the root cause of heap corruption at exit, see
-# cosim/units/fmu_exit.py
+# fmus/pythonfmu_exit.py
 _fmu_exit.install()
 
 

@@ -19,9 +19,15 @@ from pathlib import Path
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
+from fmus.pythonfmu_exit import install_for_python_host
+
 __all__ = ["TrackedChassisFMU"]
 
 _CONFIG = json.loads((Path(__file__).resolve().parent / "chassis_config.json").read_text())
+
+# pythonfmu's exporter corrupts the heap at exit() unless its state is emptied before
+# (fmus/pythonfmu_exit.py, from the installed project like chassis); Python hosts only
+install_for_python_host()
 
 
 class TrackedChassisFMU(Fmi2Slave):

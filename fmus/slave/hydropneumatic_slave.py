@@ -15,8 +15,14 @@ from pathlib import Path
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
+import pythonfmu_exit  # bundled next to this slave
+
 _HERE = Path(__file__).resolve().parent
 _MANIFEST = json.loads((_HERE / "manifest.json").read_text())
+
+# pythonfmu's exporter corrupts the heap at exit() unless its state is emptied before
+# (bundled fmus/pythonfmu_exit.py); only when the host is a Python program
+pythonfmu_exit.install_for_python_host()
 
 
 # the bundled loader: shared with the FMI 3.0 slave, named per physics build (sys.modules)

@@ -16,10 +16,16 @@ from pathlib import Path
 from pythonfmu3 import (Boolean, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3StepResult, Fmi3Variability, Float64,
                         Int32, Unit)
 
+import pythonfmu_exit  # bundled next to this slave
+
 __all__ = ["Hydropneumatic3"]
 
 _HERE = Path(__file__).resolve().parent
 _MANIFEST = json.loads((_HERE / "manifest.json").read_text())
+
+# pythonfmu's exporter corrupts the heap at exit() unless its state is emptied before
+# (bundled fmus/pythonfmu_exit.py); only when the host is a Python program
+pythonfmu_exit.install_for_python_host()
 
 
 # the bundled loader shared with the FMI 2.0 slave (physics from a stable copy, kernels warmed)

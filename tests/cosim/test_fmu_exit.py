@@ -1,13 +1,16 @@
-"""Processes that ran pythonfmu FMUs through cosim.units.fmu exit cleanly (cosim/units/fmu_exit.py).
+"""Processes that ran pythonfmu FMUs exit cleanly (fmus/pythonfmu_exit.py: installed by
+cosim.units.fmu for the master and by our FMUs' slaves for any Python host).
 
 Root cause of the "corrupted double-linked list" abort at exit (exit code 134): the
 pythonfmu/pythonfmu3 exporter releases its static interpreter state twice when a process
 exits with the library loaded (once from exit()'s __cxa_atexit destructors, then again in
 onLibraryUnload from _dl_fini, on the freed block). Measured before the fix: a host that
-only set up, stepped (20 x 1 ms) and terminated the chassis FMU aborted 19 times in 20.
+only set up, stepped (20 x 1 ms) and terminated the chassis FMU aborted 19 times in 20
+through cosim.units.fmu, 7 in 16 through plain fmpy.
 """
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -57,6 +60,51 @@ def test_chassis_fmu_host_exits_cleanly(chassis_fmu, tmp_path):
     processes aborted (exit 134), so five clean ones by chance had probability ~3e-7."""
     runs = _run_hosts(tmp_path, [chassis_fmu], 5)
     assert [c for c, _ in runs] == [0] * 5, runs
+
+
+FMPY_HOST = r'''
+import sys
+from fmpy import read_model_description, extract
+from fmpy.fmi2 import FMU2Slave
+p = sys.argv[1]
+md = read_model_description(p); d = extract(p)
+f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="x")
+f.instantiate(); f.setupExperiment(startTime=0.0); f.enterInitializationMode(); f.exitInitializationMode()
+for n in range(20):
+    f.doStep(currentCommunicationPoint=n * 1e-3, communicationStepSize=1e-3)
+f.terminate(); f.fmi2FreeInstance(f.component)
+'''  # no cosim import; the library stays loaded until exit (heap-layout sensitive: kept as measured)
+
+
+def test_chassis_fmu_under_plain_fmpy_exits_cleanly(chassis_fmu, tmp_path):
+    """The FMU carries the fix (its slave installs it): eight clean exits of a plain fmpy
+    host (no cosim); with the FMU built before the fix this host aborted 7 times in 16
+    (eight clean exits by chance: (9/16)^8 ~ 1 %)."""
+    script = tmp_path / "fmpy_host.py"
+    script.write_text(FMPY_HOST)
+    runs = []
+    env = dict(os.environ, TMPDIR=str(tmp_path))  # fmpy extracts into a mkdtemp folder
+    for _ in range(8):
+        res = subprocess.run([sys.executable, str(script), str(chassis_fmu)], capture_output=True, text=True,
+                             timeout=300, env=env)
+        runs.append((res.returncode, res.stderr[-300:]))
+    assert [c for c, _ in runs] == [0] * 8, runs
+
+
+def test_embedded_python_is_left_alone(monkeypatch):
+    """Python embedded by a C/C++ master (pythonfmu's own Py_Initialize: sys.orig_argv is
+    empty) finalizes from pythonfmu's PyState teardown: the slaves install nothing there."""
+    import atexit
+
+    from fmus import pythonfmu_exit
+
+    registered = []
+    monkeypatch.setattr(pythonfmu_exit, "_INSTALLED", False)
+    monkeypatch.setattr(atexit, "register", lambda fn, *a, **k: registered.append(fn))
+    monkeypatch.setattr(sys, "orig_argv", [])
+    assert pythonfmu_exit.install_for_python_host() is False and registered == []
+    monkeypatch.setattr(sys, "orig_argv", ["python", "host.py"])
+    assert pythonfmu_exit.install_for_python_host() is True and registered == [pythonfmu_exit.release_pythonfmu_states]
 
 
 @pytest.mark.slow

@@ -6,8 +6,8 @@ list"), even after terminating and freeing the instance. Eight clean exits in a 
 would happen by chance with probability (2/3)^8 < 4 % under the old behaviour. The cause
 found later is pythonfmu's exit-time double release (docs/architecture.md, "Native
 exit"); the warm-up thread most likely only moved the heap layout so that glibc stopped
-noticing. This host uses plain fmpy, without cosim.units.fmu_exit's fix
-(tests/cosim/test_fmu_exit.py)."""
+noticing. Since then the FMU's slave installs the fix itself (fmus/pythonfmu_exit.py), so
+this plain fmpy host is covered too (tests/cosim/test_fmu_exit.py)."""
 from __future__ import annotations
 
 import os
