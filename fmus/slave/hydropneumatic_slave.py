@@ -64,6 +64,10 @@ class Hydropneumatic(_loader.CircuitAccess, Fmi2Slave):
             getter=self._precharge_volume))
         self._register_inputs()
         self._register_outputs()
+        self._index_real_inputs(_interface)
+
+    def set_real(self, vrs, values):
+        self._set_inputs_fast(vrs, values, super().set_real)
 
     def _register_inputs(self):
         for port in _interface.INPUTS:

@@ -96,6 +96,24 @@ class CircuitAccess:
     def _in_getter(self, idx, kind=float):
         return lambda: kind(self.circuit.inputs[idx])
 
+    def _index_real_inputs(self, interface):
+        """value reference -> input slot of each Real input, for _set_inputs_fast (after registration)."""
+        slot = {p.name: p.index for p in interface.INPUTS if p.kind != "Boolean"}
+        self._vr_in = {vr: slot[v.name] for vr, v in self.vars.items() if v.name in slot}
+
+    def _set_inputs_fast(self, vrs, values, generic):
+        """Real inputs straight into the circuit's input array: the generic path (a type check
+        and a setter closure per value) was a third of an FMU step's host-side cost. Anything
+        else (parameters, unknown references) takes the generic path with its checks."""
+        slots = self._vr_in
+        for vr in vrs:
+            if vr not in slots:
+                return generic(vrs, values)
+        inputs = self.circuit.inputs
+        for vr, value in zip(vrs, values):
+            inputs[slots[vr]] = value
+        self.circuit._dirty = True
+
     def _in_setter(self, idx):
         return lambda value: self.circuit.set_input(idx, float(value))
 
