@@ -370,10 +370,24 @@ class Core:
                 for q, wq in enumerate(w):
                     x += wq * hs[q][i]
             vals[j] = x if ident else g * x + o
+        self._add_correction(u, vals)
+        return vals
+
+    def held_inputs(self, u: int, outs: Sequence[Sequence[Any]], *, correction: bool = False) -> list[Any]:
+        """Unit u's inputs (a new list) with the connected slots at the sources' values in
+        ``outs`` (one output list per unit), plus the energy correction if asked."""
+        vals = list(self.inputs[u])
+        for j, (s, i, g, o, real, ident) in enumerate(self.routes[u]):
+            x = outs[s][i]
+            vals[j] = x if ident else g * x + o
+        if correction:
+            self._add_correction(u, vals)
+        return vals
+
+    def _add_correction(self, u: int, vals: list[Any]) -> None:
         if self.apply_correction:
             for j, k, which in self.unit_ports[u]:
                 vals[j] += self.port_delta_b[k] if which else self.port_delta[k]
-        return vals
 
     def advance(self, u: int, t: float, h: float) -> None:
         """Set unit u's inputs and step it over [t, t + h] (in ``sub[u]`` sub-steps)."""
@@ -431,11 +445,7 @@ class Core:
         """Re-read the feedthrough units' outputs with their inputs at the values the
         sources have in ``outs`` (outputs at t_n+1, one list per unit; updated in place)."""
         for u in self.refresh:
-            point = list(self.inputs[u])
-            for j, (s, i, g, o, real, ident) in enumerate(self.routes[u]):
-                x = outs[s][i]
-                point[j] = x if ident else g * x + o
-            self.setters[u](point)
+            self.setters[u](self.held_inputs(u, outs))
             outs[u] = self._refreshed[u] = self.read(u)
 
     def end_macro_step(self) -> None:

@@ -70,6 +70,11 @@ def normalised_rms_error(t_run: Sequence[float], y_run: Sequence[float], t_ref: 
     """
     a = np.interp(grid, np.asarray(t_run, float), np.asarray(y_run, float))
     b = np.interp(grid, np.asarray(t_ref, float), np.asarray(y_ref, float))
+    return _nrms(a, b)
+
+
+def _nrms(a: np.ndarray, b: np.ndarray) -> float:
+    """rms(a - b) / rms(b); NaN when b is numerically zero."""
     den = math.sqrt(float(np.mean(b * b)))
     if not math.isfinite(den) or den < _SIGNAL_FLOOR:
         return math.nan
@@ -204,12 +209,8 @@ def interval_means(t: Sequence[float], v: Sequence[float], grid: np.ndarray) -> 
 def _signal_error(s: RunSummary, ref: RunSummary, c: str, grid: np.ndarray) -> float:
     vel = VELOCITIES.get(c)
     if vel in s.series and vel in ref.series and len(grid) >= 2:
-        a = interval_means(s.series["time"], s.series[vel], grid)
-        b = interval_means(ref.series["time"], ref.series[vel], grid)
-        den = math.sqrt(float(np.mean(b * b)))
-        if not math.isfinite(den) or den < _SIGNAL_FLOOR:
-            return math.nan
-        return math.sqrt(float(np.mean((a - b) ** 2))) / den
+        return _nrms(interval_means(s.series["time"], s.series[vel], grid),
+                     interval_means(ref.series["time"], ref.series[vel], grid))
     return normalised_rms_error(s.series["time"], s.series[c], ref.series["time"], ref.series[c], grid)
 
 

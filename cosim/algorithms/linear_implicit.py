@@ -39,6 +39,7 @@ estimates (the prediction runs every step).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -113,14 +114,14 @@ class LinearImplicit(Algorithm):
                            field="algorithm.refresh_every")
 
     # ---------------------------------------------------------------- set-up
-    def _receiver_name(self, system: "System") -> str:
-        names = [u.name for u in system.units]
+    def _receiver_name(self, units: Sequence[Any]) -> str:
+        names = [u.name for u in units]
         if self.receiver is not None:
             if self.receiver not in names:
                 raise BadInput(f"linear-implicit receiver {self.receiver!r} is not a unit; units: {', '.join(names)}",
                                field="algorithm.receiver")
             return self.receiver
-        takers = [u.name for u in system.units if getattr(u, "accepts_input_law", False)]
+        takers = [u.name for u in units if getattr(u, "accepts_input_law", False)]
         if len(takers) != 1:
             raise BadInput(
                 "linear-implicit: name the receiver (the unit that takes the forces as a law); units that "
@@ -128,7 +129,7 @@ class LinearImplicit(Algorithm):
         return takers[0]
 
     def check_capabilities(self, system: "System") -> None:
-        rname = self._receiver_name(system)
+        rname = self._receiver_name(system.units)
         r = system.unit(rname)
         if not getattr(r, "accepts_input_law", False):
             raise CapabilityError(
@@ -145,7 +146,7 @@ class LinearImplicit(Algorithm):
                     unit=u.name, capability="rollback")
 
     def bind(self, core: "Core") -> None:
-        r = self._r = core.unit_names.index(self._receiver_name_from_core(core))
+        r = self._r = core.unit_names.index(self._receiver_name(core.units))
         self.probes_total = self.refinements = 0
         self._g = {}
         self._prov = []
@@ -185,24 +186,7 @@ class LinearImplicit(Algorithm):
         self._jac: list[dict[tuple[int, int], float]] = [{} for _ in self._prov]
         self._jac_h: list[float] = [0.0 for _ in self._prov]
 
-    def _receiver_name_from_core(self, core: "Core") -> str:
-        if self.receiver is not None:
-            return self.receiver
-        takers = [u.name for u in core.units if getattr(u, "accepts_input_law", False)]
-        return takers[0]
-
     # ---------------------------------------------------------------- stepping
-    def _held(self, core: "Core", u: int, cur: list[list[Any]]) -> list[Any]:
-        """Unit u's inputs held at the sources' outputs ``cur`` (plus the energy correction)."""
-        vals = list(core.inputs[u])
-        for j, (s, i, g, o, real, ident) in enumerate(core.routes[u]):
-            x = cur[s][i]
-            vals[j] = x if ident else g * x + o
-        if core.apply_correction:
-            for j, k, which in core.unit_ports[u]:
-                vals[j] += core.port_delta_b[k] if which else core.port_delta[k]
-        return vals
-
     def _run(self, core: "Core", u: int, cur: list[list[Any]], y_end: list[Any], t: float, hh: float,
              depth: int) -> None:
         """Step unit u over [t, t + hh] with the receiver going from ``cur`` to ``y_end``, its
@@ -221,8 +205,8 @@ class LinearImplicit(Algorithm):
             return
         new = list(cur)
         new[r] = y_end
-        end = self._held(core, u, new)
-        start = self._held(core, u, cur)
+        end = core.held_inputs(u, new, correction=True)
+        start = core.held_inputs(u, cur, correction=True)
         m = max(1, int(round(core.sub[u] * hh / self._h)))
         hs = hh / m
         setter, step = core.setters[u], core.steppers[u]
@@ -318,7 +302,7 @@ class LinearImplicit(Algorithm):
         tokens = [units[u].save_state() for u in range(nu)] if split_ok else None
         try:
             law, parts = self._law(core, cur, ta, hh, depth, refresh or depth > 0)
-            held = self._held(core, r, cur)
+            held = core.held_inputs(r, cur, correction=True)
             core.inputs[r][:] = held
             if core.setters[r] is not None:
                 core.setters[r](held)

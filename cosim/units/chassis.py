@@ -106,17 +106,24 @@ class ChassisUnit(UnitBase):
 
     @staticmethod
     @lru_cache(maxsize=256)
-    def _law_slot(inp: str, out: str) -> tuple[int, int] | None:
-        """(force slot 0..6, 0 displacement / 1 velocity) of a supported law term, else None."""
+    def _force_slot(inp: str) -> int | None:
+        """Slot 0..6 of a force input (cylinders 1..6, tension), else None."""
         port, _, q = inp.rpartition(".")
-        oport, _, oq = out.rpartition(".")
-        if q != "force" or port != oport or oq not in ("displacement", "velocity"):
+        if q != "force":
             return None
         if port == "tension":
-            slot = 6
-        elif port.startswith("cylinder[") and port.endswith("]") and port[9:-1].isdigit() and 1 <= int(port[9:-1]) <= 6:
-            slot = int(port[9:-1]) - 1
-        else:
+            return 6
+        if port.startswith("cylinder[") and port.endswith("]") and port[9:-1].isdigit() and 1 <= int(port[9:-1]) <= 6:
+            return int(port[9:-1]) - 1
+        return None
+
+    @staticmethod
+    @lru_cache(maxsize=256)
+    def _law_slot(inp: str, out: str) -> tuple[int, int] | None:
+        """(force slot 0..6, 0 displacement / 1 velocity) of a supported law term, else None."""
+        slot = ChassisUnit._force_slot(inp)
+        oport, _, oq = out.rpartition(".")
+        if slot is None or oport != inp.rpartition(".")[0] or oq not in ("displacement", "velocity"):
             return None
         return slot, 0 if oq == "displacement" else 1
 
@@ -138,10 +145,10 @@ class ChassisUnit(UnitBase):
             (k if which == 0 else c)[slot] += g
             (xr if which == 0 else vr)[slot] = y0
         for inp, r in law.rates:
-            got = self._law_slot(inp, inp.rpartition(".")[0] + ".velocity")
-            if got is None:
+            slot = self._force_slot(inp)
+            if slot is None:
                 raise self._fail("set_input_law", ValueError(f"{inp} is not a force input"))
-            rate[got[0]] = r
+            rate[slot] = r
         try:
             self.chassis.set_force_law(rate=rate, stiffness=k, damping=c, x_ref=xr, v_ref=vr, t_start=law.t_start_s)
         except ValueError as exc:
@@ -151,8 +158,8 @@ class ChassisUnit(UnitBase):
         applied = self.chassis.applied_forces()
         out: list[Value] = []
         for n in names:
-            got = self._law_slot(n, n.rpartition(".")[0] + ".velocity")
-            out.append(applied[got[0]] if got is not None else self.chassis.get_value(n))
+            slot = self._force_slot(n)
+            out.append(applied[slot] if slot is not None else self.chassis.get_value(n))
         return out
 
     def step(self, t: float, h: float) -> None:
