@@ -8,6 +8,9 @@ a criterion stated next to it. Figures like the paper's Figs. 12-16 are written 
 the markdown. Nothing in the document is typed by hand except the notes passed in
 (``notes``: statement key -> explanation, e.g. why we disagree and which run shows it).
 
+The statements themselves (verdicts, margins, the metrics behind them) are judged in
+cosim.paper_statements, shared with cosim.sensitivity; this module renders them.
+
 Units: pipe diameter, pipe length and gas chamber length in the sweep files are metres
 (shown in mm / m); accelerations m/s2, rad/s2; oil flow m3/s (shown in L/min); time s.
 """
@@ -15,10 +18,25 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from cosim.paper_statements import (
+    BARRIERS,
+    CHAMBER,
+    CRITERIA,
+    DIAMETER,
+    LENGTH,
+    PAPER,
+    RIDE_COLUMNS,
+    SWEEP_PARAMS,
+    SweepData,
+    Verdict,
+    active_window,
+    compare,
+    load_sweep_data,
+    ride_ef,
+)
+from cosim.paper_statements import fmt_num as _fmt
 
 __all__ = [
     "Verdict",
@@ -35,366 +53,18 @@ __all__ = [
     "oil_metrics",
     "oil_table",
     "run_settings",
+    "fit_scores",
     "PAPER",
     "CRITERIA",
+    "CHAMBER",
+    "DIAMETER",
+    "LENGTH",
+    "RIDE_COLUMNS",
 ]
-
-P = "units.hydraulics.parameters."
-DIAMETER, LENGTH, CHAMBER = P + "pipe_diameter", P + "pipe_length", P + "gas_chamber_length"
-BARRIERS = ("trapezoid", "step")
-
-# The paper's numbers (section 5.3).
-PAPER = {
-    "ef_d15_trapezoid": 21.25,
-    "ef_d15_step": 11.34,
-    "length_ef_change_max": 1.0,
-    "breakdown_L40_cylinder": 4,
-    "breakdown_L40_peak_acc": 4.0,
-    "breakdown_L40_time_s": 12.21,
-    "breakdown_L110_cylinders": (5, 6),
-}
-
-# How "agrees" is decided; stated in the document beside each verdict.
-CRITERIA = {
-    "steep_fall": "EF(1.5 mm) >= 1.5 x min EF, and the minimum lies at 4.5..9 mm",
-    "slight_rise": "EF(12 mm) >= min EF and EF(12 mm) - min EF < 25 % of EF(1.5 mm) - min EF",
-    "ef_d15": "within 30 % of the paper's value",
-    "flow": "peak |oil flow| (any cylinder) at 1.5 mm below half of that at 6 mm and at 12 mm",
-    "d6_d12": "|EF(12 mm) - EF(6 mm)| < 20 % of EF(6 mm)",
-    "length": "0 <= EF(2 m) - EF(0.1 m) < 1 on each barrier",
-    "optimum": "minimum EF at 70..90 mm with higher EF at both ends of the sweep",
-    "fall_50_80": "EF(80 mm) < EF(50 mm) and no rise of more than 5 % between neighbours from 50 to 80 mm",
-    "sharp_sides": "EF(40 mm) > EF(50 mm) and EF(110 mm) > EF(85 mm), each by more than 10 %",
-    "breakdown_40": "a top-stop (positive) breakdown at cylinder 4 on the trapezoid at L = 40 mm",
-    "peak_acc_40": "peak bounce acceleration at L = 40 mm within 50 % of 4 m/s2",
-    "breakdown_110": "bottom-stop (negative) breakdowns at cylinders 5 and 6 on the trapezoid at L = 110 mm",
-    "step_smoother": "EF(step) < EF(trapezoid) in at least 80 % of the cases run on both barriers",
-}
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """One statement of the paper beside ours.
-
-    key: short id (used for notes); section: diameter | length | chamber | barrier;
-    statement: the paper's claim; paper: its number/trend; ours: ours; criterion: how
-    agreement is decided; agrees: True / False / None (no data); note: why, and which run.
-    """
-
-    key: str
-    section: str
-    statement: str
-    paper: str
-    ours: str
-    criterion: str
-    agrees: bool | None
-    note: str = ""
-
-
-@dataclass
-class SweepData:
-    """One sweep's ok rows and where its cases' folders are.
-
-    folder: the sweep's result folder; rows: dicts of sweep.csv (numbers as float);
-    param: the swept dotted path.
-    """
-
-    folder: Path
-    param: str
-    rows: list[dict[str, Any]] = field(default_factory=list)
-
-    def curve(self, barrier: str, metric: str = "EF") -> list[tuple[float, float]]:
-        """(parameter value, metric) sorted by value, ok rows of one barrier with a finite metric."""
-        pts = [(r[self.param], r[metric]) for r in self.rows
-               if r["scenario"] == barrier and isinstance(r.get(metric), float) and math.isfinite(r[metric])]
-        return sorted(pts)
-
-    def row(self, barrier: str, value: float) -> dict[str, Any] | None:
-        """The row of ``barrier`` at parameter ``value`` (matched to 1e-9 relative)."""
-        for r in self.rows:
-            if r["scenario"] == barrier and math.isclose(r[self.param], value, rel_tol=1e-9):
-                return r
-        return None
-
-    def series(self, barrier: str, value: float, columns: list[str]) -> Any:
-        """The case's time series (pandas DataFrame of 'time' + columns present), or None."""
-        r = self.row(barrier, value)
-        if r is None:
-            return None
-        path = self.folder / "cases" / r["case"] / "timeseries.parquet"
-        if not path.exists():
-            return None
-        import pandas as pd
-        import pyarrow.parquet as pq
-
-        have = set(pq.read_schema(path).names)
-        cols = [c for c in ["time", *columns] if c in have]
-        return pd.read_parquet(path, columns=cols)
-
-
-def load_sweep_data(folder: str | Path, param: str) -> SweepData | None:
-    """The ok rows of ``folder/sweep.csv`` (None if absent); numeric cells as float."""
-    import csv
-
-    folder = Path(folder)
-    path = folder / "sweep.csv"
-    if not path.exists():
-        return None
-    rows = []
-    with path.open(newline="") as fh:
-        for r in csv.DictReader(fh):
-            if r.get("status") != "ok" or param not in r:
-                continue
-            out: dict[str, Any] = dict(r)
-            for k in (param, "EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA", "peak_bounce_acc", "wall_time_s"):
-                try:
-                    out[k] = float(r[k])
-                except (TypeError, ValueError, KeyError):
-                    out[k] = math.nan
-            try:
-                out["breakdowns"] = json.loads(r.get("breakdowns") or "[]")
-            except json.JSONDecodeError:
-                out["breakdowns"] = []
-            rows.append(out)
-    return SweepData(folder=folder, param=param, rows=rows)
-
-
-def _sign(event: Mapping[str, Any]) -> int:
-    """+1 top stop (positive breakdown), -1 bottom stop (negative), 0 unknown."""
-    if "value" in event:
-        return 1 if event["value"] > 0 else -1 if event["value"] < 0 else 0
-    return {"top": 1, "bottom": -1}.get(str(event.get("stop")), 0)
-
-
-def _fmt(x: float | None, nd: int = 2) -> str:
-    return "n/a" if x is None or not math.isfinite(x) else f"{x:.{nd}f}"
-
-
-def _mm(x: float) -> str:
-    return f"{x * 1e3:g} mm"
-
-
-def _at(curve: list[tuple[float, float]], value: float) -> float | None:
-    for x, y in curve:
-        if math.isclose(x, value, rel_tol=1e-9):
-            return y
-    return None
-
-
-def _peak_flow(data: SweepData, barrier: str, d: float) -> float | None:
-    cols = [f"hydraulics.cylinder[{i}].oil_flow" for i in range(1, 7)]
-    df = data.series(barrier, d, cols)
-    if df is None:
-        return None
-    present = [c for c in cols if c in df]
-    if not present:
-        return None
-    return float(df[present].abs().to_numpy().max())
-
-
-def _diameter(data: SweepData | None, notes: Mapping[str, str]) -> list[Verdict]:
-    out: list[Verdict] = []
-    for b in BARRIERS:
-        c = data.curve(b) if data else []
-        n = notes.get
-        if len(c) < 3:
-            out.append(Verdict(f"d_trend_{b}", "diameter", f"EF falls steeply as d grows to ~6 mm ({b})",
-                               "steep fall to ~6 mm, slight rise after", "no results", CRITERIA["steep_fall"], None,
-                               n(f"d_trend_{b}", "")))
-            continue
-        dmin, efmin = min(c, key=lambda p: p[1])
-        ef15 = _at(c, 0.0015)
-        ef12 = _at(c, 0.012)
-        ours = f"min EF {_fmt(efmin)} at {_mm(dmin)}; EF(1.5 mm) = {_fmt(ef15)}; EF(12 mm) = {_fmt(ef12)}"
-        steep = ef15 is not None and ef15 >= 1.5 * efmin and 0.0045 - 1e-12 <= dmin <= 0.009 + 1e-12
-        out.append(Verdict(f"d_trend_{b}", "diameter", f"EF falls steeply as d grows to ~6 mm ({b})",
-                           "steep fall to ~6 mm", ours, CRITERIA["steep_fall"], steep, n(f"d_trend_{b}", "")))
-        rise = None
-        if ef15 is not None and ef12 is not None:
-            rise = ef12 >= efmin and (ef12 - efmin) < 0.25 * max(ef15 - efmin, 1e-12)
-        out.append(Verdict(f"d_rise_{b}", "diameter", f"above ~6 mm EF rises slightly ({b})", "slight rise",
-                           f"EF(12 mm) - min EF = {_fmt(None if ef12 is None else ef12 - efmin)}",
-                           CRITERIA["slight_rise"], rise, n(f"d_rise_{b}", "")))
-        paper = PAPER[f"ef_d15_{b}"]
-        ok = None if ef15 is None else abs(ef15 - paper) <= 0.3 * paper
-        out.append(Verdict(f"d15_{b}", "diameter", f"EF at d = 1.5 mm ({b})", _fmt(paper), _fmt(ef15),
-                           CRITERIA["ef_d15"], ok, n(f"d15_{b}", "")))
-        e6 = _at(c, 0.006)
-        ok = None if (e6 is None or ef12 is None) else abs(ef12 - e6) < 0.2 * e6
-        out.append(Verdict(f"d6_d12_{b}", "diameter", f"6 and 12 mm differ little ({b})", "little difference",
-                           f"EF(6 mm) = {_fmt(e6)}, EF(12 mm) = {_fmt(ef12)}", CRITERIA["d6_d12"], ok,
-                           n(f"d6_d12_{b}", "")))
-        q = {d: (_peak_flow(data, b, d) if data else None) for d in (0.0015, 0.006, 0.012)}
-        if None in q.values():
-            ok, ours = None, "no time series of oil flow"
-        else:
-            ok = q[0.0015] < 0.5 * q[0.006] and q[0.0015] < 0.5 * q[0.012]
-            ours = ", ".join(f"{_mm(d)}: {v * 6e4:.3g} L/min" for d, v in q.items())
-        out.append(Verdict(f"flow_{b}", "diameter", f"1.5 mm gives much lower oil flow than 6 and 12 mm ({b})",
-                           "much lower", f"peak |Q| {ours}", CRITERIA["flow"], ok, n(f"flow_{b}", "")))
-    return out
-
-
-def _length(data: SweepData | None, notes: Mapping[str, str]) -> list[Verdict]:
-    out = []
-    for b in BARRIERS:
-        c = data.curve(b) if data else []
-        a, z = _at(c, 0.1), _at(c, 2.0)
-        if a is None or z is None:
-            ok, ours = None, "no results"
-        else:
-            ok = 0.0 <= z - a < PAPER["length_ef_change_max"]
-            ours = f"EF(0.1 m) = {_fmt(a)}, EF(2 m) = {_fmt(z)}, change {z - a:+.3f}; " + \
-                   "curve " + ", ".join(f"{x:g} m: {_fmt(y)}" for x, y in c)
-        out.append(Verdict(f"length_{b}", "length", f"EF grows slightly with pipe length, by less than 1 ({b})",
-                           "grows, change < 1", ours, CRITERIA["length"], ok, notes.get(f"length_{b}", "")))
-    return out
-
-
-def _chamber(data: SweepData | None, notes: Mapping[str, str]) -> list[Verdict]:
-    out = []
-    for b in BARRIERS:
-        c = data.curve(b) if data else []
-        if len(c) < 3:
-            out.append(Verdict(f"L_optimum_{b}", "chamber", f"an optimum L exists near 80-85 mm ({b})",
-                               "optimum near 80-85 mm", "no results", CRITERIA["optimum"], None,
-                               notes.get(f"L_optimum_{b}", "")))
-            continue
-        lmin, efmin = min(c, key=lambda p: p[1])
-        ok = 0.07 - 1e-12 <= lmin <= 0.09 + 1e-12 and c[0][1] > efmin and c[-1][1] > efmin
-        curve = ", ".join(f"{_mm(x)}: {_fmt(y)}" for x, y in c)
-        out.append(Verdict(f"L_optimum_{b}", "chamber", f"an optimum L exists near 80-85 mm ({b})",
-                           "optimum near 80-85 mm", f"min EF {_fmt(efmin)} at {_mm(lmin)}; {curve}",
-                           CRITERIA["optimum"], ok, notes.get(f"L_optimum_{b}", "")))
-        seg = [(x, y) for x, y in c if 0.05 - 1e-12 <= x <= 0.08 + 1e-12]
-        ok = None
-        if len(seg) >= 2 and math.isclose(seg[0][0], 0.05) and math.isclose(seg[-1][0], 0.08):
-            ok = seg[-1][1] < seg[0][1] and all(y2 <= 1.05 * y1 for (_, y1), (_, y2) in zip(seg, seg[1:]))
-        out.append(Verdict(f"L_fall_{b}", "chamber", f"EF falls from 50 to 80 mm ({b})", "falls",
-                           ", ".join(f"{_mm(x)}: {_fmt(y)}" for x, y in seg) or "no results",
-                           CRITERIA["fall_50_80"], ok, notes.get(f"L_fall_{b}", "")))
-        e40, e50, e85, e110 = (_at(c, v) for v in (0.04, 0.05, 0.085, 0.11))
-        ok = None
-        if None not in (e40, e50, e85, e110):
-            ok = e40 > 1.1 * e50 and e110 > 1.1 * e85
-        out.append(Verdict(f"L_sides_{b}", "chamber", f"sharp rises below 50 mm and above 85 mm ({b})", "sharp rises",
-                           f"EF(40) = {_fmt(e40)}, EF(50) = {_fmt(e50)}, EF(85) = {_fmt(e85)}, EF(110) = {_fmt(e110)}",
-                           CRITERIA["sharp_sides"], ok, notes.get(f"L_sides_{b}", "")))
-    # Test 1 and Test 3 of the paper: the trapezoid.
-    r40 = data.row("trapezoid", 0.04) if data else None
-    r110 = data.row("trapezoid", 0.11) if data else None
-    if r40 is None:
-        out.append(Verdict("breakdown_40", "chamber", "L = 40 mm: positive breakdown at the 4th cylinder (trapezoid)",
-                           "top stop, cylinder 4", "no results", CRITERIA["breakdown_40"], None,
-                           notes.get("breakdown_40", "")))
-        out.append(Verdict("peak_acc_40", "chamber", "L = 40 mm: peak bounce acceleration ~4 m/s2 near t = 12.21 s",
-                           "4 m/s2 at 12.21 s", "no results", CRITERIA["peak_acc_40"], None,
-                           notes.get("peak_acc_40", "")))
-    else:
-        tops = sorted({e["cylinder"] for e in r40["breakdowns"] if _sign(e) > 0})
-        bottoms = sorted({e["cylinder"] for e in r40["breakdowns"] if _sign(e) < 0})
-        first = min((e for e in r40["breakdowns"] if _sign(e) > 0), key=lambda e: e["start_s"], default=None)
-        ours = f"top stop at cylinders {tops or 'none'}, bottom at {bottoms or 'none'}"
-        if first:
-            ours += f"; first top stop: cylinder {first['cylinder']} at t = {first['start_s']:.2f} s"
-        out.append(Verdict("breakdown_40", "chamber", "L = 40 mm: positive breakdown at the 4th cylinder (trapezoid)",
-                           "top stop, cylinder 4", ours, CRITERIA["breakdown_40"], 4 in tops,
-                           notes.get("breakdown_40", "")))
-        acc = r40["peak_bounce_acc"]
-        df = data.series("trapezoid", 0.04, ["chassis.hull.az"])
-        when = ""
-        if df is not None and "chassis.hull.az" in df:
-            summ = data.folder / "cases" / r40["case"] / "summary.json"
-            win = json.loads(summ.read_text()).get("ride_window_s") if summ.exists() else None
-            t0 = win[0] if win and win[0] is not None else float(df["time"].iloc[0])
-            inside = df[df["time"] >= t0 - 1e-9]  # the peak the summary reports is the EF window's
-            i = int(inside["chassis.hull.az"].abs().to_numpy().argmax())
-            when = f" at t = {float(inside['time'].iloc[i]):.2f} s"
-        ok = None if not math.isfinite(acc) else abs(acc - PAPER["breakdown_L40_peak_acc"]) <= 0.5 * 4.0
-        out.append(Verdict("peak_acc_40", "chamber", "L = 40 mm: peak bounce acceleration ~4 m/s2 near t = 12.21 s",
-                           "4 m/s2 at 12.21 s", f"{_fmt(acc)} m/s2{when}", CRITERIA["peak_acc_40"], ok,
-                           notes.get("peak_acc_40", "")))
-    if r110 is None:
-        out.append(Verdict("breakdown_110", "chamber", "L = 110 mm: negative breakdown at the 5th and 6th wheels, "
-                           "slack track (trapezoid)", "bottom stop, cylinders 5, 6", "no results",
-                           CRITERIA["breakdown_110"], None, notes.get("breakdown_110", "")))
-    else:
-        bottoms = sorted({e["cylinder"] for e in r110["breakdowns"] if _sign(e) < 0})
-        tops = sorted({e["cylinder"] for e in r110["breakdowns"] if _sign(e) > 0})
-        out.append(Verdict("breakdown_110", "chamber", "L = 110 mm: negative breakdown at the 5th and 6th wheels, "
-                           "slack track (trapezoid)", "bottom stop, cylinders 5, 6",
-                           f"bottom stop at cylinders {bottoms or 'none'}, top at {tops or 'none'}",
-                           CRITERIA["breakdown_110"], {5, 6} <= set(bottoms), notes.get("breakdown_110", "")))
-    return out
-
-
-def _barrier(sweeps: Mapping[str, SweepData | None], notes: Mapping[str, str]) -> list[Verdict]:
-    pairs = []
-    for data in sweeps.values():
-        if data is None:
-            continue
-        t = dict(data.curve("trapezoid"))
-        s = dict(data.curve("step"))
-        pairs += [(t[x], s[x]) for x in t if x in s]
-    if not pairs:
-        return [Verdict("step_smoother", "barrier", "the step traverse is smoother than the trapezoid",
-                        "EF(step) < EF(trapezoid)", "no results", CRITERIA["step_smoother"], None,
-                        notes.get("step_smoother", ""))]
-    smoother = sum(1 for t, s in pairs if s < t)
-    return [Verdict("step_smoother", "barrier", "the step traverse is smoother than the trapezoid",
-                    "EF(step) < EF(trapezoid)", f"{smoother} of {len(pairs)} cases", CRITERIA["step_smoother"],
-                    smoother >= 0.8 * len(pairs), notes.get("step_smoother", ""))]
-
-
-def compare(sweeps: Mapping[str, SweepData | None], notes: Mapping[str, str] | None = None) -> list[Verdict]:
-    """Every statement's verdict. sweeps: 'diameter' | 'length' | 'chamber' -> data (or None)."""
-    notes = notes or {}
-    return [*_diameter(sweeps.get("diameter"), notes), *_length(sweeps.get("length"), notes),
-            *_chamber(sweeps.get("chamber"), notes), *_barrier(sweeps, notes)]
 
 
 def _mark(a: bool | None) -> str:
     return {True: "yes", False: "**no**", None: "no data"}[a]
-
-
-RIDE_COLUMNS = ("chassis.hull.az", "chassis.hull.z", "chassis.hull.pitch_acc", "chassis.hull.pitch")
-
-
-def ride_ef(df: Any, *, window_s: tuple[float, float], block_s: float | None = None) -> float:
-    """EF (paper 5.1) of a run's series over window_s = (t0, t1) (s): CF = max|s| / rms(s)
-    of BA, BD, AA, PA with BD and PA from their values at t0; block_s: average the
-    signals over consecutive blocks of that length first (a coarser output rate)."""
-    import numpy as np
-
-    t = df["time"].to_numpy()
-    m = (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
-    sig = [df[c].to_numpy()[m] for c in RIDE_COLUMNS]
-    sig[1] = sig[1] - sig[1][0]
-    sig[3] = sig[3] - sig[3][0]
-    if block_s:
-        dt = float(np.median(np.diff(t[m])))
-        n = max(1, int(round(block_s / dt)))
-        k = len(sig[0]) // n
-        sig = [x[: k * n].reshape(k, n).mean(axis=1) for x in sig]
-    ef = 0.0
-    for x in sig:
-        rms = float(np.sqrt(np.mean(x * x)))
-        ef += (float(np.max(np.abs(x))) / rms) ** 2 if rms > 0 else math.nan
-    return ef
-
-
-def active_window(df: Any, *, settle_s: float = 1.0, fraction: float = 0.05, margin_s: float = 0.5) -> tuple[float, float]:
-    """The traverse: from margin_s before the first to margin_s after the last sample
-    (after settle_s) where |bounce acceleration| exceeds ``fraction`` of its peak (s)."""
-    import numpy as np
-
-    t = df["time"].to_numpy()
-    a = np.abs(df["chassis.hull.az"].to_numpy())
-    m = t >= settle_s
-    hot = np.nonzero(m & (a > fraction * a[m].max()))[0]
-    if len(hot) == 0:
-        return float(t[m][0]), float(t[-1])
-    return max(settle_s, float(t[hot[0]]) - margin_s), min(float(t[-1]), float(t[hot[-1]]) + margin_s)
 
 
 def ef_sensitivity(data: SweepData | None, values: list[float]) -> list[str]:
@@ -585,19 +255,45 @@ def check_table(folder: str | Path) -> list[str]:
     return out
 
 
+def fit_scores(verdicts: Sequence[Verdict], fit_set: Sequence[str]) -> list[str]:
+    """Markdown lines scoring the fit set and the held-out statements apart.
+
+    fit_set: the statement keys a configuration was fitted to; every other statement
+    is held out. A key that names no statement is a BadInput (listing the valid keys).
+    """
+    from cosim.errors import BadInput
+
+    keys = [v.key for v in verdicts]
+    unknown = sorted(set(fit_set) - set(keys))
+    if unknown:
+        raise BadInput(f"fit set names no statement: {unknown}; valid keys: {', '.join(keys)}")
+
+    def score(vs: list[Verdict]) -> str:
+        with_data = [v for v in vs if v.agrees is not None]
+        return f"{sum(1 for v in with_data if v.agrees)} of {len(with_data)} with data agree"
+
+    fit = [v for v in verdicts if v.key in fit_set]
+    held = [v for v in verdicts if v.key not in fit_set]
+    return [f"**Fit set** ({len(fit)} statements the configuration was fitted to: "
+            f"{', '.join(v.key for v in fit)}): {score(fit)}.", "",
+            f"**Held out** ({len(held)} statements): {score(held)}."]
+
+
 def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Path,
                     sources: Mapping[str, str], preamble: str = "",
                     checks: Mapping[str, str | Path] | None = None,
-                    sensitivity: list[str] | None = None, oil: list[str] | None = None) -> str:
+                    sensitivity: list[str] | None = None, oil: list[str] | None = None,
+                    fit_set: Sequence[str] | None = None, title: str | None = None) -> str:
     """The comparison document. figures: image files (linked relative to doc_dir);
     sources: sweep name -> where its results came from (folder, command); checks:
     title -> folder of a check sweep (runs that show why we disagree), shown as tables
     (its cases' oil_table below each); sensitivity: the lines of ef_sensitivity's table;
-    oil: the lines of the diameter sweep's oil_table."""
+    oil: the lines of the diameter sweep's oil_table; fit_set: statement keys a
+    configuration was fitted to (scored apart from the held-out rest); title: the heading."""
     agree = sum(1 for v in verdicts if v.agrees)
     total = sum(1 for v in verdicts if v.agrees is not None)
     lines = [
-        "# Our results against the paper (Qin et al. 2021, section 5.3)",
+        f"# {title or 'Our results against the paper (Qin et al. 2021, section 5.3)'}",
         "",
         "Generated by `cosim compare` from the sweep results; do not edit by hand (re-run it).",
         "The paper's statements are those of `../shared/docs/domain-notes.md` section 6.",
@@ -605,6 +301,8 @@ def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Pa
         f"**{agree} of {total} statements with data agree** by the criteria stated beside each.",
         "",
     ]
+    if fit_set:
+        lines += [*fit_scores(verdicts, fit_set), ""]
     if preamble:
         lines += [preamble.strip(), ""]
     lines += ["## Sources", ""]
@@ -620,7 +318,8 @@ def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Pa
             continue
         lines += [f"## {title}", "", "| statement | paper | ours | agrees | criterion |", "|---|---|---|---|---|"]
         for v in vs:
-            cells = [v.statement, v.paper, v.ours, _mark(v.agrees), v.criterion]
+            mark = _mark(v.agrees) + (" (fit)" if fit_set and v.key in fit_set else "")
+            cells = [v.statement, v.paper, v.ours, mark, v.criterion]
             lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
         lines.append("")
         noted = [v for v in vs if v.note]
@@ -767,17 +466,20 @@ def generate(
     sources: Mapping[str, str] | None = None,
     figures: bool = True,
     checks: Mapping[str, str | Path] | None = None,
+    fit_set: Sequence[str] | None = None,
+    title: str | None = None,
 ) -> tuple[Path, list[Verdict]]:
     """Write the comparison document and figures.
 
-    dirs: 'diameter' | 'length' | 'chamber' -> the sweep's result folder; out_md: the
+    dirs: 'diameter' | 'length' | 'chamber' (| 'slack': the chamber sweep on the chain
+    track, for the slack-track statement) -> the sweep's result folder; out_md: the
     markdown file; fig_dir: figures (default: out_md's stem next to it); notes: statement
     key -> explanation; preamble: text after the summary line; sources: sweep -> how it
     was produced (default: its folder); figures: write the figures; checks: title ->
-    folder of a check sweep, shown as a table.
+    folder of a check sweep, shown as a table; fit_set: statement keys a configuration
+    was fitted to (scored apart from the held-out rest); title: the document's heading.
     """
-    params = {"diameter": DIAMETER, "length": LENGTH, "chamber": CHAMBER}
-    sweeps = {k: load_sweep_data(v, params[k]) for k, v in dirs.items() if k in params}
+    sweeps = {k: load_sweep_data(v, SWEEP_PARAMS[k]) for k, v in dirs.items() if k in SWEEP_PARAMS}
     out_md = Path(out_md)
     fig_dir = Path(fig_dir) if fig_dir else out_md.with_suffix("")
     verdicts = compare(sweeps, notes)
@@ -794,5 +496,6 @@ def generate(
     out_md.write_text(render_markdown(verdicts, figures=figs, doc_dir=out_md.parent, sources=src,
                                       preamble=preamble, checks=checks,
                                       sensitivity=ef_sensitivity(sweeps.get("diameter"), [0.0015, 0.006, 0.012]),
-                                      oil=oil_table(dirs["diameter"]) if "diameter" in dirs else None))
+                                      oil=oil_table(dirs["diameter"]) if "diameter" in dirs else None,
+                                      fit_set=fit_set, title=title))
     return out_md, verdicts
