@@ -18,7 +18,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["ChassisParameters"]
+__all__ = ["ChassisParameters", "UNSTATED_RANGES"]
 
 
 class ChassisParameters(BaseModel):
@@ -165,3 +165,21 @@ class ChassisParameters(BaseModel):
     def default_tension_force_n(self) -> float:
         """Tension cylinder force that gives track_pretension_n (N)."""
         return self.track_pretension_n / self.band_tension_per_tension_force
+
+
+# Ranges of the choices the paper leaves open (Table 4 does not give them; issue 13), for
+# the sensitivity study and the paper-configuration fit (scenarios/sensitivity/unstated.yaml,
+# docs/sensitivity.md). name -> (low, high, why); the defaults above stay the nominal.
+# A name that is not a field says which fields it sets.
+UNSTATED_RANGES: dict[str, tuple[float, float, str]] = {
+    "track_pretension_n": (2000.0, 6000.0, "N; reasoned: 2 kN is the lowest at which the band still climbs the 200 mm step (field note above); 6 kN (half the half-vehicle weight) loads the end wheels ~3x the inner ones"),
+    "wheel_spacing_m": (0.50, 0.60, "m, sets wheel_x_m = spacing x (2.5, 1.5, .. -2.5); reasoned: >= 80 mm between the 420 mm wheels; <= 0.60 keeps the end wheels (x +-1.5 m) inside the idler and sprocket centres"),
+    "idler_x_m": (1.62, 1.78, "m; reasoned: the track's front end (idler + shoe) within -5 %..+1 % of Table 4's 3.771 m chassis length"),
+    "idler_z_m": (-0.26, -0.14, "m; reasoned: the idler's bottom 0.21-0.33 m above the road, above the 200 mm step so the front run meets its edge"),
+    "sprocket_x_m": (-1.76, -1.62, "m; reasoned: the track's rear end (sprocket tips + shoe) within -5 %..+1 % of the 3.771 m chassis length"),
+    "sprocket_z_m": (-0.24, -0.12, "m; reasoned: the sprocket's bottom 0.20-0.32 m above the road, as the idler"),
+    "hull_pitch_inertia_kgm2": (1000.0, 2100.0, "kg m2; reasoned: radius of gyration 0.24-0.35 of the 3.771 m length (uniform box, the default: 0.29); mass at mid-length lowers it, at the ends raises it"),
+    "shoe_mass_kg": (1.0, 3.5, "kg per 90 mm shoe = 11-39 kg/m; reasoned: 350 mm rubber tracks with steel cores ~10-20 kg/m, steel shoes of this pitch up to ~40 kg/m"),
+    "band_contact_stiffness_n_per_m": (5.0e5, 8.0e6, "N/m; reasoned: static sag 4.4-0.3 mm under the 2.2 kN inner-wheel load, the span of rubber track pads on concrete"),
+    "band_contact_damping_ns_per_m": (2000.0, 12000.0, "N s/m; reasoned: 0.15-1.0 of critical for a 20 kg wheel on the default 2e6 N/m (2 sqrt(k m) = 12.6 kN s/m)"),
+}

@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "cosim.commands.steps",
     "cosim.commands.schema",
     "cosim.commands.sweep",
+    "cosim.commands.sensitivity",
     "cosim.commands.compare",
     "cosim.commands.export_ssp",
 ]

@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from fmus.physics.interface import consistency_problems
 from fmus.physics.layout import PARAMETER_NAMES
 
-__all__ = ["CircuitParameters", "parameter_table", "TABLE1_PRECHARGE_VOLUME_M3"]
+__all__ = ["CircuitParameters", "parameter_table", "TABLE1_PRECHARGE_VOLUME_M3", "UNSTATED_RANGES"]
 
 _P_ATM = 101325.0
 TABLE1_PRECHARGE_VOLUME_M3 = 2.64e-4
@@ -133,6 +133,20 @@ class CircuitParameters(BaseModel):
     def gas_precharge_volume(self) -> float:
         """V0 = A1 L (m3)."""
         return 0.25 * math.pi * self.bore_diameter**2 * self.gas_chamber_length
+
+
+# Ranges of the choices the paper leaves open (issue 13), for the sensitivity study and the
+# paper-configuration fit (scenarios/sensitivity/unstated.yaml, docs/sensitivity.md).
+# name -> (low, high, why); the defaults above stay the nominal.
+UNSTATED_RANGES: dict[str, tuple[float, float, str]] = {
+    "end_stop_stiffness": (5.0e6, 1.0e8, "N/m; reasoned: an elastomer bump stop (~5e6) to a metal stop on an oil cushion (~1e8)"),
+    "end_stop_damping": (5.0e3, 6.0e4, "N s/m; reasoned: 0.1-1.5 of critical for the 20 kg wheel on 2e7 N/m (2 sqrt(k m) = 4.0e4)"),
+    "pipe_loss_outflow": (0.5, 2.0, "1; source: sharp-edged pipe entrance 0.5 and exit 1.0 (White, Fluid Mechanics, table 6.5), plus fittings up to ~1"),
+    "pipe_loss_inflow": (0.3, 1.5, "1; source: as pipe_loss_outflow, rounded entrance 0.3 to sharp exit plus fittings"),
+    "oil_bulk_modulus": (5.0e8, 1.8e9, "Pa; reasoned: air-free mineral oil 1.5-1.8 GPa; ~1 % entrained air at a few bar gives an effective 0.5-1 GPa"),
+    "cavitation_pressure": (1.0e3, 3.0e4, "Pa abs; reasoned: mineral oil's vapour pressure is below 1 kPa; dissolved air comes out from ~10-30 kPa abs (gaseous cavitation)"),
+    "accumulator_b_gas_volume": (2.5e-4, 2.0e-3, "m3, the tensioner's spring (gas on the tension node); reasoned: 0.25-2 L accumulators; rate n p A^2 / V_gas ~80-10 kN/m at 3 MPa"),
+}
 
 
 def parameter_table() -> list[dict[str, Any]]:
