@@ -172,7 +172,7 @@ class ChassisParameters(BaseModel):
 # docs/sensitivity.md). name -> (low, high, why); the defaults above stay the nominal.
 # A name that is not a field says which fields it sets.
 UNSTATED_RANGES: dict[str, tuple[float, float, str]] = {
-    "track_pretension_n": (2000.0, 6000.0, "N; reasoned: 2 kN is the lowest at which the band still climbs the 200 mm step (field note above); 6 kN (half the half-vehicle weight) loads the end wheels ~3x the inner ones"),
+    "track_pretension_n": (2000.0, 6000.0, "N; reasoned: 2 kN is the lowest at which the band still climbs the 200 mm step (as measured for this field); 6 kN (half the half-vehicle weight) loads the end wheels ~3x the inner ones"),
     "wheel_spacing_m": (0.50, 0.60, "m, sets wheel_x_m = spacing x (2.5, 1.5, .. -2.5); reasoned: >= 80 mm between the 420 mm wheels; <= 0.60 keeps the end wheels (x +-1.5 m) inside the idler and sprocket centres"),
     "idler_x_m": (1.62, 1.78, "m; reasoned: the track's front end (idler + shoe) within -5 %..+1 % of Table 4's 3.771 m chassis length"),
     "idler_z_m": (-0.26, -0.14, "m; reasoned: the idler's bottom 0.21-0.33 m above the road, above the 200 mm step so the front run meets its edge"),

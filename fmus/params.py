@@ -65,7 +65,10 @@ class CircuitParameters(BaseModel):
     oil_viscosity: float = _f(8.7e-3, "Pa.s",
                               "Dynamic viscosity; Table 1's '10' read as 10 mm2/s kinematic")
     oil_bulk_modulus: float = _f(1.5e9, "Pa", "Effective bulk modulus of the oil")
-    cavitation_pressure: float = _f(5e3, "Pa", "Absolute pressure at which oil cavitates (gas release)")
+    cavitation_pressure: float = _f(
+        5e3, "Pa", "Absolute pressure at which oil cavitates (gas release; mineral oil: ~1-30 kPa). A negative "
+        "value lets the oil take tension down to it: the paper's uncavitating model, which this project thinks "
+        "unphysical (kept for the comparison, scenarios/sensitivity/unstated.yaml)", gt=None, ge=-1e10)
     ambient_pressure: float = _f(_P_ATM, "Pa", "Atmosphere on the rod side, absolute")
     tank_pressure: float = _f(_P_ATM, "Pa", "Tank pressure, absolute")
     # damping pipe (Table 1, paper 3.2.3)
@@ -144,7 +147,6 @@ UNSTATED_RANGES: dict[str, tuple[float, float, str]] = {
     "pipe_loss_outflow": (0.5, 2.0, "1; source: sharp-edged pipe entrance 0.5 and exit 1.0 (White, Fluid Mechanics, table 6.5), plus fittings up to ~1"),
     "pipe_loss_inflow": (0.3, 1.5, "1; source: as pipe_loss_outflow, rounded entrance 0.3 to sharp exit plus fittings"),
     "oil_bulk_modulus": (5.0e8, 1.8e9, "Pa; reasoned: air-free mineral oil 1.5-1.8 GPa; ~1 % entrained air at a few bar gives an effective 0.5-1 GPa"),
-    "cavitation_pressure": (1.0e3, 3.0e4, "Pa abs; reasoned: mineral oil's vapour pressure is below 1 kPa; dissolved air comes out from ~10-30 kPa abs (gaseous cavitation)"),
     "accumulator_b_gas_volume": (2.5e-4, 2.0e-3, "m3, the tensioner's spring (gas on the tension node); reasoned: 0.25-2 L accumulators; rate n p A^2 / V_gas ~80-10 kN/m at 3 MPa"),
 }
 

@@ -35,6 +35,10 @@ def register(subparsers: Any) -> None:
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--resume", action="store_true", help="continue the study in --out (finished cases are kept)")
     p.add_argument("--stage", default=None, metavar="NAME", help="run the stages up to and including NAME")
+    p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",
+                   help="set a dotted scenario path on every case (YAML value), e.g. master.end_time_s=6; repeatable "
+                        "(part of the study: pass the same on --resume)")
+    p.add_argument("--ranges", action="store_true", help="print the parameters' ranges as a markdown table, run nothing")
     p.add_argument("--dry-run", action="store_true", help="validate everything, print the plan, run nothing")
     p.add_argument("--runner", default=DEFAULT_RUNNER, metavar="MODULE:FUNCTION",
                    help="case runner (data, out_dir) -> summary dict; default: the co-simulation")
@@ -55,6 +59,18 @@ def load_runner(spec: str) -> Any:
         raise BadInput(f"--runner {spec!r}: {exc}") from None
 
 
+def _overrides(items: list[str]) -> dict[str, Any]:
+    import yaml
+
+    out = {}
+    for item in items:
+        path, eq, text = item.partition("=")
+        if not eq or not path.strip():
+            raise BadInput(f"--set {item!r}: write PATH=VALUE, e.g. master.end_time_s=6")
+        out[path.strip()] = yaml.safe_load(text)
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the study named by ``args``; return the exit code."""
     from cosim.sensitivity import Study, load_spec, plan, run_study
@@ -63,6 +79,13 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(f"--workers {args.workers}: need at least 1")
     runner = load_runner(args.runner)
     spec = load_spec(args.study)
+    extra = _overrides(args.overrides)
+    if extra:
+        owned = {p for par in spec.parameters.values() for p in par.set_paths()}
+        clash = sorted(set(extra) & owned)
+        if clash:
+            raise BadInput(f"--set {clash}: these paths are varied by {args.study}'s parameters")
+        spec = spec.model_copy(update={"set": {**spec.set, **extra}})
     kwargs: dict[str, Any] = {}
     if args.runner == DEFAULT_RUNNER:
         from cosim.sweep.runner import prepare_cases, scenario_known_keys
@@ -70,12 +93,19 @@ def run(args: argparse.Namespace) -> int:
         kwargs = {"known_keys": scenario_known_keys, "prepare": prepare_cases}
     study = Study(spec, args.study, runner_name=args.runner, **kwargs)
     out = args.out or Path("runs") / "sensitivity" / args.study.stem
+    if args.ranges:
+        print("\n".join(study.ranges_markdown()))
+        return 0
     if args.dry_run:
-        rows = plan(study, until=args.stage)
+        rows = plan(study, until=args.stage, unique=True)
         for r in rows:
+            uniq = (f"; {r['unique_cases']} unique (" + ", ".join(f"{t}: {n}" for t, n in r["by_track"].items())
+                    + ")") if "unique_cases" in r else ""
+            if "by_track_at_most" in r:
+                uniq = " (" + ", ".join(f"{t}: {n}" for t, n in r["by_track_at_most"].items()) + ")"
             print(f"{r['stage']} ({r['type']}): {r['points']} points x {r['probes_per_point']} runs "
-                  f"= at most {r['cases_at_most']} cases")
-        print(f"total: at most {sum(r['cases_at_most'] for r in rows)} cases (runs shared by points count once)")
+                  f"= at most {r['cases_at_most']} cases{uniq}")
+        print(f"total: at most {sum(r['cases_at_most'] for r in rows)} cases (a run shared by stages counts in each)")
         return 0
     outcome = run_study(study, out, runner=runner, scheduler=args.scheduler, workers=args.workers,
                         resume=args.resume, until=args.stage, progress=not args.no_progress)

@@ -141,26 +141,58 @@ def _design(study: Study, st: Any, out: Path) -> tuple[list[str], np.ndarray]:
     return names, X
 
 
-def _upper_bound(study: Study, st: Any) -> tuple[int, int]:
-    """(points, probes per point) of a stage before any result (Sobol' after Morris: its top)."""
+def _upper_bound(study: Study, st: Any) -> tuple[int, int, int]:
+    """(points, runs per point, cases at most) of a stage before any result (Sobol' after
+    Morris: its top; the fit: its points' runs plus the held-out runs at the best point)."""
     if isinstance(st, MorrisStage):
-        return st.trajectories * (len(_names(study, st)) + 1), len(study.probes(st.outputs))
+        pts, per = st.trajectories * (len(_names(study, st)) + 1), len(study.probes(st.outputs))
+        return pts, per, pts * per
     if isinstance(st, SobolStage):
         k = len(st.parameters) if st.parameters else st.top
-        return st.samples * (k + 2), len(study.probes(st.outputs))
-    n = st.initial + st.rounds * st.batch
-    fit_probes = len(study.probes(_fit_patterns(study, st)))
+        pts, per = st.samples * (k + 2), len(study.probes(st.outputs))
+        return pts, per, pts * per
+    pts, per = st.initial + st.rounds * st.batch, len(study.probes(_fit_patterns(study, st)))
     hold = len(study.probes([f"{k}.margin" for k in study.statements()])) if st.holdout else 0
-    return n + (1 if hold else 0), max(fit_probes, hold)
+    return pts, per, pts * per + hold
 
 
-def plan(study: Study, *, until: str | None = None) -> list[dict[str, Any]]:
-    """Per stage: points, probes per point and the case count's upper bound (no dedup)."""
+def _track(data: Mapping[str, Any]) -> str:
+    return str(((data.get("units") or {}).get("chassis") or {}).get("track", "band"))
+
+
+def _tracks(datas: Sequence[Mapping[str, Any]], times: int = 1) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for d in datas:
+        out[_track(d)] = out.get(_track(d), 0) + times
+    return out
+
+
+def plan(study: Study, *, until: str | None = None, unique: bool = False) -> list[dict[str, Any]]:
+    """Per stage: points, runs per point, the case count's upper bound; with ``unique``
+    also the unique cases of the stages whose design is known now (Morris, Sobol' with
+    its parameters named) and their count per track (this validates each case)."""
     rows = []
     for st in _stages(study, until):
-        pts, probes = _upper_bound(study, st)
-        rows.append({"stage": st.name, "type": st.type, "points": pts, "probes_per_point": probes,
-                     "cases_at_most": pts * probes})
+        pts, per, most = _upper_bound(study, st)
+        row: dict[str, Any] = {"stage": st.name, "type": st.type, "points": pts, "probes_per_point": per,
+                               "cases_at_most": most}
+        fixed_design = isinstance(st, MorrisStage) or (isinstance(st, SobolStage) and st.parameters)
+        if unique and fixed_design:
+            names = _names(study, st)
+            prob = _problem(study, names)
+            X = (analysis.morris_design(prob, trajectories=st.trajectories, levels=st.levels, seed=st.seed)
+                 if isinstance(st, MorrisStage) else analysis.sobol_design(prob, samples=st.samples, seed=st.seed))
+            cases, _ = study.build_cases(_point_dicts(names, X), study.probes(st.outputs))
+            row.update({"unique_cases": len(cases), "by_track": _tracks([c.data for c in cases])})
+        elif unique:  # its design waits for results: the upper bound, split by the probes' tracks
+            pats = _fit_patterns(study, st) if isinstance(st, FitStage) else st.outputs
+            row["by_track_at_most"] = _tracks([study.case_data({}, p) for p in study.probes(pats)], times=pts)
+            if isinstance(st, FitStage) and st.holdout:
+                hold = _tracks([study.case_data({}, p) for p in study.probes(
+                    [f"{k}.margin" for k in study.statements()])])
+                for t, n in hold.items():
+                    row["by_track_at_most"][t] = row["by_track_at_most"].get(t, 0) + n
+        rows.append(row)
     return rows
 
 

@@ -42,7 +42,7 @@ from cosim.paper_statements import (
     compare,
 )
 from cosim.sensitivity.spec import EVALUATION_PREFIX, SensitivitySpec, select
-from cosim.sweep import Case, load_sweep, set_path
+from cosim.sweep import Case, get_path, load_sweep, set_path
 
 __all__ = [
     "Probe",
@@ -255,6 +255,62 @@ class Study:
         parts["runner"] = _sha(self.runner_name)
         return parts
 
+    def nominal(self, name: str, barrier: str | None = None) -> float | str | None:
+        """The parameter's value in the base scenario (its x, or a choice's name), from the
+        base or the parameter models' defaults; None if no single value gives it."""
+        par = self.spec.parameters[name]
+        base = self.bases[barrier or next(iter(self.bases))]
+
+        def value(path: str) -> Any:
+            if path.startswith(EVALUATION_PREFIX):
+                key = path[len(EVALUATION_PREFIX):]
+                w = (base.get("outputs") or {}).get("ride_window_s") or [None, None]
+                m = base.get("master") or {}
+                return {"window_start_s": w[0] if w[0] is not None else m.get("start_time_s", 0.0),
+                        "window_end_s": w[1] if w[1] is not None else m.get("end_time_s"),
+                        "output_interval_s": m.get("macro_step_s")}.get(key)
+            try:
+                return get_path(base, path)
+            except ValueError:
+                pass
+            head, _, field = path.rpartition(".")
+            if head == "units.chassis.parameters":
+                from chassis.params import ChassisParameters as M
+            elif head == "units.hydraulics.parameters":
+                from fmus.params import CircuitParameters as M
+            else:
+                return None
+            f = M.model_fields.get(field)
+            return None if f is None else f.default
+
+        if par.choices is not None:
+            for cname, sets in par.choices.items():
+                if all(value(p) == v for p, v in sets.items()):
+                    return cname
+            return None
+        xs = [m.invert(value(p)) for p, m in par.targets().items()]
+        if not xs or any(x is None for x in xs):
+            return None
+        return xs[0] if all(math.isclose(x, xs[0], rel_tol=1e-6) for x in xs) else None
+
+    def ranges_markdown(self) -> list[str]:
+        """The parameters as a markdown table: name, paths, low, high, nominal, why."""
+        out = ["| parameter | sets | low | high | nominal | why (range) |", "|---|---|---|---|---|---|"]
+        for n, par in self.spec.parameters.items():
+            lo, hi = par.bounds()
+            nom = self.nominal(n)
+            nom_s = "n/a" if nom is None else nom if isinstance(nom, str) else f"{nom:.4g}"
+            if par.choices is not None:
+                why = "choices: " + "; ".join(f"{c} = " + ", ".join(f"{v:g}" if isinstance(v, float) else str(v)
+                                                                    for v in sets.values())
+                                              for c, sets in par.choices.items())
+                rng = ("-", "-")
+            else:
+                why, rng = par.why(), (f"{lo:.4g}", f"{hi:.4g}")
+            paths = ", ".join(f"`{p.split('.')[-1]}`" for p in par.set_paths())
+            out.append(f"| {n} | {paths} | {rng[0]} | {rng[1]} | {nom_s} | {why.replace('|', '/')} |")
+        return out
+
     # ------------------------------------------------------------ outputs and probes
     def ride_probes(self) -> list[Probe]:
         """A probe per barrier and ride variant."""
@@ -302,9 +358,12 @@ class Study:
 
     def wanted_statements(self, patterns: Sequence[str]) -> list[str]:
         """The statements some pattern asks for (by an output name or the statement's key)."""
+        def named(key: str, p: str) -> bool:  # <key>.<metric> with the key written out (no wildcard in it)
+            head = p.split(".", 1)[0]
+            return not any(c in head for c in "*?[") and fnmatch.fnmatchcase(key, head)
+
         return [k for k in self.statements()
-                if select(statement_output_names(k), list(patterns))
-                or any(fnmatch.fnmatchcase(k, p.split(".", 1)[0]) for p in patterns)]
+                if select(statement_output_names(k), list(patterns)) or any(named(k, p) for p in patterns)]
 
     def probes(self, patterns: Sequence[str]) -> list[Probe]:
         """The probes the outputs matching ``patterns`` need (each once, in a stable order)."""

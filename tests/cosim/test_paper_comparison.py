@@ -178,3 +178,25 @@ def test_oil_table_reads_cavitation_forces_and_energies_from_the_series(tmp_path
     assert om["e_ext"] == pytest.approx(6 * 1e6 * a2 * 0.1 * 1.0, rel=2e-3)
     lines = oil_table(folder)
     assert len(lines) == 3 and lines[2].startswith("| 0.0015 | trapezoid | 10.00 | 50.0 | 83 | 864 |")
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"ef15": (10.0, 11.34)}, {"flows": (8e-5, 8e-5, 9e-5)}, {"bd40": 2},
+                                    {"length_rise": 1.5}, {"step_factor": 1.3}])
+def test_each_verdict_margin_has_the_sign_of_its_verdict(tmp_path, kwargs):
+    """The signed margins the sensitivity study and the fit use (cosim.paper_statements) are
+    > = 0 where the statement agrees and <= 0 where it does not, on the same synthetic
+    results the verdicts are checked on; the paper's numbers give the relative error."""
+    dirs = _paperlike(tmp_path / "res", **kwargs)
+    _, verdicts = generate(dirs, out_md=tmp_path / "pc.md", figures=False)
+    assert len(verdicts) == 22
+    for v in verdicts:
+        if v.agrees is None:
+            assert v.margin is None
+            continue
+        assert v.margin is not None, v.key
+        assert (v.margin >= 0) if v.agrees else (v.margin <= 0), (v.key, v.agrees, v.margin)
+    by = {v.key: v for v in verdicts}
+    ef15 = kwargs.get("ef15", (21.25, 11.34))[0]
+    assert by["d15_trapezoid"].error == pytest.approx((ef15 - 21.25) / 21.25)
+    assert by["peak_acc_40"].error == pytest.approx((4.2 - 4.0) / 4.0)
+    assert by["d15_trapezoid"].metrics["EF_d1.5"] == pytest.approx(ef15)
