@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cosim.commands.options import load_runner, parse_overrides
 from cosim.errors import BadInput
 
 __all__ = ["register", "run"]
@@ -46,31 +47,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def load_runner(spec: str) -> Any:
-    """The function MODULE:FUNCTION names (BadInput if it cannot be imported)."""
-    import importlib
-
-    mod, _, name = spec.partition(":")
-    if not mod or not name:
-        raise BadInput(f"--runner {spec!r}: write MODULE:FUNCTION")
-    try:
-        return getattr(importlib.import_module(mod), name)
-    except (ImportError, AttributeError) as exc:
-        raise BadInput(f"--runner {spec!r}: {exc}") from None
-
-
-def _overrides(items: list[str]) -> dict[str, Any]:
-    import yaml
-
-    out = {}
-    for item in items:
-        path, eq, text = item.partition("=")
-        if not eq or not path.strip():
-            raise BadInput(f"--set {item!r}: write PATH=VALUE, e.g. master.end_time_s=6")
-        out[path.strip()] = yaml.safe_load(text)
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the study named by ``args``; return the exit code."""
     from cosim.sensitivity import Study, load_spec, plan, run_study
@@ -79,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(f"--workers {args.workers}: need at least 1")
     runner = load_runner(args.runner)
     spec = load_spec(args.study)
-    extra = _overrides(args.overrides)
+    extra = parse_overrides(args.overrides)
     if extra:
         owned = {p for par in spec.parameters.values() for p in par.set_paths()}
         clash = sorted(set(extra) & owned)

@@ -9,13 +9,12 @@ some failed (their rows say why), 2 for a bad sweep file or arguments.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
 
+from cosim.commands.options import load_runner, parse_overrides
 from cosim.errors import BadInput
 
 __all__ = ["register", "run"]
@@ -42,26 +41,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _load_runner(spec: str):
-    mod, _, name = spec.partition(":")
-    if not mod or not name:
-        raise BadInput(f"--runner {spec!r}: write MODULE:FUNCTION")
-    try:
-        return getattr(importlib.import_module(mod), name)
-    except (ImportError, AttributeError) as exc:
-        raise BadInput(f"--runner {spec!r}: {exc}") from None
-
-
-def _overrides(items: list[str]) -> dict[str, Any]:
-    out = {}
-    for item in items:
-        path, eq, text = item.partition("=")
-        if not eq or not path:
-            raise BadInput(f"--set {item!r}: write PATH=VALUE, e.g. master.end_time_s=5")
-        out[path.strip()] = yaml.safe_load(text)
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the sweep named by ``args``; return the exit code."""
     from cosim.sweep.execute import run_sweep
@@ -73,11 +52,11 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(f"--workers {args.workers}: need at least 1")
     if args.scheduler and args.workers is not None:
         print("cosim sweep: --workers ignored with --scheduler (the cluster is used as it is)", file=sys.stderr)
-    runner = _load_runner(args.runner)
+    runner = load_runner(args.runner)
     default = args.runner == DEFAULT_RUNNER
     where = str(args.sweep)
     spec = load_sweep(args.sweep)
-    extra = _overrides(args.overrides)
+    extra = parse_overrides(args.overrides)
     if extra:
         clash = sorted(set(extra) & set(spec.swept_paths()))
         if clash:

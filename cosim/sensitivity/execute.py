@@ -201,6 +201,12 @@ def _stages(study: Study, until: str | None) -> list[Any]:
     if until is not None and until not in names:
         raise BadInput(f"--stage {until!r}: the study's stages are {', '.join(names)}")
     stop = names.index(until) + 1 if until else len(names)
+    for st in study.spec.stages[:stop]:
+        if not isinstance(st, FitStage) and not study.probes(st.outputs):
+            known = study.output_names()
+            raise BadInput(f"{study.where}: stage {st.name!r}: outputs {st.outputs} match no output of this study; "
+                           f"its outputs are e.g. {', '.join(known[:6])}{' ...' if len(known) > 6 else ''} "
+                           "and <statement>.<metric>")
     return list(study.spec.stages[:stop])
 
 
@@ -273,9 +279,12 @@ def _fit_set(study: Study, st: FitStage) -> tuple[list[str], dict[str, str]]:
     import yaml
 
     path = study.folder / st.fit_set
-    data = yaml.safe_load(path.read_text()) or {}
-    keys = [str(k) for k in (data.get("statements") or [])] if isinstance(data, dict) else []
     loc = f"{study.where}: stages.{st.name}.fit_set ({path})"
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise BadInput(f"{loc}: {exc}") from None
+    keys = [str(k) for k in (data.get("statements") or [])] if isinstance(data, dict) else []
     if not keys or len(keys) > 8:
         raise BadInput(f"{loc}: 'statements' must list 1..8 of the paper's statements (got {len(keys)})")
     can = study.statements()
@@ -404,12 +413,20 @@ def write_paper_scenarios(study: Study, st: FitStage, point: Mapping[str, float]
     from cosim.sweep import set_path
 
     folder = (study.folder / st.write).resolve()
+    mine = "# Paper configuration fitted by `cosim sensitivity"
+    for b in study.bases:
+        old = folder / f"{b}.yaml"
+        if old.exists() and not old.read_text().startswith(mine):
+            raise BadInput(f"stage {st.name}: {old} exists and was not written by a fit: it is kept; "
+                           "choose another 'write' folder")
+        if old.exists():
+            _say(f"stage {st.name}: replacing the earlier fit's {old}")
     (folder / "sweeps").mkdir(parents=True, exist_ok=True)
     values: dict[str, Any] = {}
     for n, x in point.items():
         values.update(study.spec.parameters[n].values(float(x)))
     ev = {p[len(EVALUATION_PREFIX):]: v for p, v in values.items() if p.startswith(EVALUATION_PREFIX)}
-    header = [f"# Paper configuration fitted by `cosim sensitivity {study.path}` (stage {st.name}):",
+    header = [f"{mine} {study.path}` (stage {st.name}):",
               f"# the unstated choices inside their ranges that best meet the fit set {list(keys)}",
               f"# ({st.fit_set}). Nominal scenarios stay in scenarios/; see {st.name}/fit.md of the study.",
               "# Fitted values: " + ", ".join(f"{n}={x:.6g}" for n, x in point.items())]

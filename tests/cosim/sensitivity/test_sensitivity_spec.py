@@ -117,3 +117,33 @@ def test_every_unstated_range_holds_its_default():
     for name, (lo, hi, why) in EVALUATION_RANGES.items():
         assert lo < hi and why
     assert named_range("chassis.track_pretension_n")[:2] == (2000.0, 6000.0)
+
+
+def test_stage_outputs_that_match_nothing_are_refused(tmp_path, monkeypatch, capsys):
+    study = write_study(tmp_path, {**GOOD, "stages": [{"type": "morris", "name": "m", "outputs": ["*.bnd.EF"]}]})
+    assert run_cli(monkeypatch, ["sensitivity", str(study), "--dry-run", "--runner", "sens_runners:linear_runner"]) == 2
+    err = capsys.readouterr().err
+    assert "match no output" in err and "trapezoid.base.EF" in err
+
+
+def test_a_fit_never_overwrites_a_scenario_it_did_not_write(tmp_path):
+    from cosim.errors import BadInput
+    from cosim.sensitivity import Study, load_spec
+    from cosim.sensitivity.execute import write_paper_scenarios
+
+    path = write_study(tmp_path, {**GOOD, "stages": [{"type": "fit", "name": "f", "fit_set": "fs.yaml",
+                                                      "write": "paper"}]})
+    (tmp_path / "fs.yaml").write_text("statements: [d15_trapezoid]\n")
+    study = Study(load_spec(path), path, runner_name="x")
+    st = study.spec.stages[0]
+    (tmp_path / "paper").mkdir()
+    mine = tmp_path / "paper" / "trapezoid.yaml"
+    mine.write_text("name: my own\n")
+    with pytest.raises(BadInput, match="was not written by a fit"):
+        write_paper_scenarios(study, st, {"x1": 0.5}, ["d15_trapezoid"])
+    assert mine.read_text() == "name: my own\n"
+    mine.unlink()
+    written = write_paper_scenarios(study, st, {"x1": 0.25}, ["d15_trapezoid"])
+    assert yaml.safe_load(written[0].read_text())["params"]["x1"] == 0.25
+    assert write_paper_scenarios(study, st, {"x1": 0.75}, ["d15_trapezoid"])  # its own earlier fit: replaced
+    assert yaml.safe_load(mine.read_text())["params"]["x1"] == 0.75
