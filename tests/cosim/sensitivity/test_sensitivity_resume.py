@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import yaml
 
 from study_files import run_cli, write_study
@@ -87,9 +88,11 @@ def test_an_interrupted_study_resumes_without_recomputing_and_a_changed_one_is_r
     assert "scenario trapezoid" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_killed_study_resumes_without_recomputing(tmp_path):
     """A real `cosim sensitivity` process killed (SIGKILL) mid-way; run again with --resume,
-    the cases it had finished are not run again and the study completes."""
+    the cases it had finished are not run again and the study completes. (Slow: two fresh
+    processes with their own clusters; the default suite interrupts a study in process.)"""
     log = tmp_path / "calls.log"
     study = _study(tmp_path, log, sleep_s=0.3)
     out = tmp_path / "out"
