@@ -200,3 +200,26 @@ def test_each_verdict_margin_has_the_sign_of_its_verdict(tmp_path, kwargs):
     assert by["d15_trapezoid"].error == pytest.approx((ef15 - 21.25) / 21.25)
     assert by["peak_acc_40"].error == pytest.approx((4.2 - 4.0) / 4.0)
     assert by["d15_trapezoid"].metrics["EF_d1.5"] == pytest.approx(ef15)
+
+
+def test_fit_set_scores_apart_and_the_slack_sweep_judges_the_slack_statement(tmp_path):
+    """--fit-set: the fit statements and the held-out rest are counted apart (and a key that
+    names no statement is refused); --slack: breakdown_110 is judged on the chain sweep."""
+    from cosim.errors import BadInput
+    from cosim.paper_comparison import fit_scores
+
+    dirs = _paperlike(tmp_path / "res")
+    slack = tmp_path / "slack"
+    _write(slack, CHAMBER, [{"scenario": "trapezoid", CHAMBER: 0.11, "EF": 11.0,
+                             "bd": [{"cylinder": 3, "stop": "bottom", "start_s": 13.0}]}])
+    md, verdicts = generate({**dirs, "slack": slack}, out_md=tmp_path / "pc.md", figures=False,
+                            fit_set=["d15_trapezoid", "breakdown_110"])
+    by = {v.key: v for v in verdicts}
+    assert by["breakdown_110"].agrees is False and "chain track" in by["breakdown_110"].statement
+    text = md.read_text()
+    assert "**Fit set** (2 statements" in text and "1 of 2 with data agree" in text
+    assert "**Held out** (20 statements): 20 of 20 with data agree" in text
+    assert "yes (fit)" in text
+    assert fit_scores(verdicts, ["d15_trapezoid"])[-1].startswith("**Held out** (21")
+    with pytest.raises(BadInput, match="valid keys"):
+        fit_scores(verdicts, ["no_such_statement"])
