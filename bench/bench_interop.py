@@ -5,7 +5,7 @@
   outputs read, per 1 ms step (wall time).
 * ``vendor_raw_us_per_step`` / ``vendor_mapped_us_per_step``: the plain-C vendor strut
   (tests/vendor) through FMUUnit at its own names, and through MappedFMUUnit (the unit
-  conversion and sign flips of cosim.mapping) at ours: the mapping's overhead.
+  conversion and sign flips of cosim.fmi.mapping) at ours: the mapping's overhead.
 * ``ecos_us_per_step`` / ``ours_us_per_step``: the hydropneumatic FMU under ecospy (own
   process, set_real x 14 + step + get_real x 7, timed inside it) and under our master
   (Master with a scripted source unit), same scripted motion.
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     from vendor_fmus import VENDOR_MAPPING, build_vendor_strut, isolated_build
 
-    from cosim.mapping import PortMapSpec
+    from cosim.fmi.mapping import PortMapSpec
     from cosim.units.fmu import FMUUnit
     from cosim.units.mapped import MappedFMUUnit
 

@@ -25,7 +25,6 @@ import datetime as _dt
 import json
 import math
 import os
-import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,7 +47,6 @@ __all__ = [
     "RunSummary",
     "run_scenario",
     "builtin_fmu_path",
-    "check_fmu_file",
     "build_units",
     "choose_out_dir",
     "DivergenceWatch",
@@ -161,33 +159,6 @@ def builtin_fmu_path() -> Path:
     return dest
 
 
-def check_fmu_file(path: Path) -> str | None:
-    """Why path is not a usable co-simulation FMU (None if it is)."""
-    if not path.exists():
-        return f"FMU file not found: {path}"
-    if path.is_dir():
-        return f"{path} is a folder; give the .fmu file"
-    if not zipfile.is_zipfile(path):
-        return f"{path} is not an FMU (not a zip archive)"
-    with zipfile.ZipFile(path) as z:
-        if "modelDescription.xml" not in z.namelist():
-            return f"{path} is not an FMU (no modelDescription.xml inside)"
-    try:
-        from fmpy import read_model_description
-
-        md = read_model_description(str(path), validate=False)
-    except Exception as exc:  # noqa: BLE001 - any parse failure is the file's fault
-        return f"{path}: cannot read modelDescription.xml ({exc})"
-    if md.fmiVersion.startswith("1"):
-        return f"{path} is an FMI {md.fmiVersion} FMU; FMI 2.0 or 3.0 co-simulation is required"
-    if md.coSimulation is None:
-        kinds = [k for k, v in (("model exchange", md.modelExchange),
-                                ("scheduled execution", getattr(md, "scheduledExecution", None))) if v is not None]
-        return (f"{path} is not a co-simulation FMU (it offers only {', '.join(kinds) or 'no interface'}); "
-                "the master needs an FMI 2.0/3.0 co-simulation FMU")
-    return None
-
-
 # ---------------------------------------------------------------- units
 def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
     """The scenario's two units: 'hydraulics' (FMU on fmpy) and 'chassis' (PyBullet).
@@ -196,7 +167,7 @@ def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
     and speed (km/h -> m/s).
     """
     from cosim.units.fmu import FMUUnit
-    from cosim.vendor_fmu import hydraulics_variables
+    from cosim.fmi.vendor import hydraulics_variables
 
     # the FMU's references (through its mapping, if any) are checked with YAML lines before it is loaded
     check_scenario(scenario, {"hydraulics": hydraulics_variables(scenario, fmu_path)})
@@ -381,13 +352,17 @@ def _fmu_path(scenario: Scenario) -> Path:
     spec = scenario.units.hydraulics
     loc = ("units", "hydraulics", "path")
     if spec.path == "builtin":
+        from fmus.build import FMUBuildError
+
         try:
             return builtin_fmu_path()
-        except CosimError as exc:
+        except (CosimError, FMUBuildError) as exc:
             raise ScenarioError(scenario.source.path, [Problem(_fmt_loc(loc), f"building the builtin FMU failed: {exc}",
                                                                scenario.source.line(loc))]) from None
     path = Path(spec.path)
-    why = check_fmu_file(path)
+    from cosim.fmi.description import fmu_problem
+
+    why = fmu_problem(path)
     if why:
         raise ScenarioError(scenario.source.path, [Problem(_fmt_loc(loc), why, scenario.source.line(loc))])
     return path
@@ -422,7 +397,7 @@ def run_scenario(
     built = units is None
     if built:
         fmu_path = _fmu_path(scenario)
-        from cosim.vendor_fmu import apply_capabilities
+        from cosim.fmi.vendor import apply_capabilities
 
         scenario = apply_capabilities(scenario, fmu_path)  # rollback for iterative; a fixed-step FMU's step
         units = build_units(scenario, fmu_path)

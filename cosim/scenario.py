@@ -59,7 +59,7 @@ from pydantic import (
 from chassis.params import ChassisParameters
 from chassis.road import Road as _Road
 from cosim.errors import Problem, ScenarioError
-from cosim.mapping import PortMapSpec
+from cosim.fmi.mapping import PortMapSpec
 
 __all__ = [
     "Scenario",
@@ -175,7 +175,7 @@ class FmuUnitSpec(_Model):
     mapping: dict[str, PortMapSpec] = Field(
         default_factory=dict,
         description="Another vendor's FMU in place of ours: our port name (index patterns allowed) -> "
-        "{variable, sign, unit | gain, offset}; see cosim.mapping and `cosim fmu inspect`.",
+        "{variable, sign, unit | gain, offset}; see cosim.fmi.mapping and `cosim fmu inspect`.",
     )
 
     _abs_path = field_validator("path", mode="before")(_resolve_path)

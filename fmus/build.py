@@ -20,13 +20,25 @@ from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from cosim.errors import FMUError
 from fmus.params import parameter_table
 from fmus.physics.interface import INPUTS, OUTPUTS
 
-__all__ = ["build_fmu", "run_fmu_builder", "stage_physics", "rewrite_model_description", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
+__all__ = ["FMUBuildError", "build_fmu", "run_fmu_builder", "stage_physics", "rewrite_model_description", "FMU_NAME", "UNIT_EXPONENTS", "source_digest"]
 
 FMU_NAME = "hydropneumatic"
+
+
+class FMUBuildError(RuntimeError):
+    """Building an FMU failed: message (with the builder's last lines) and path.
+
+    The builders raise only this (fmus imports nothing of cosim); cosim turns it into
+    its own errors where it calls a builder.
+    """
+
+    def __init__(self, message: str, *, path: str | None = None) -> None:
+        super().__init__(message)
+        self.path = path
+
 _HERE = Path(__file__).resolve().parent
 _PHYSICS = _HERE / "physics"
 _SLAVE = _HERE / "slave" / "hydropneumatic_slave.py"
@@ -49,6 +61,11 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
     "N/m": {"kg": 1, "s": -2},
     "N.s/m": {"kg": 1, "s": -1},
     "m3/(s.Pa)": {"kg": -1, "m": 4, "s": 1},
+    # the chassis FMU's (fmus.chassis_fmu)
+    "m/s2": {"m": 1, "s": -2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
 }
 
 
@@ -112,7 +129,7 @@ def build_fmu(out_dir: str | Path, *, force: bool = True) -> Path:
         rewrite_model_description(tmp_fmu, dest, _complete_model_description)
     with zipfile.ZipFile(dest) as z:
         if f"binaries/linux64/{FMU_NAME}.so" not in z.namelist():
-            raise FMUError(f"{dest}: built without binaries/linux64/{FMU_NAME}.so "
+            raise FMUBuildError(f"{dest}: built without binaries/linux64/{FMU_NAME}.so "
                            "(pythonfmu installed without its binaries?)", path=str(dest))
     stamp.write_text(digest + "\n")
     return dest
@@ -148,7 +165,7 @@ def run_fmu_builder(script: str | Path, dest: str | Path, *, files: tuple = (), 
     built = [ln[6:] for ln in proc.stdout.splitlines() if ln.startswith("BUILT ")]
     if proc.returncode != 0 or not built or not Path(built[-1]).exists():
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
-        raise FMUError(f"building {final or dest} failed: " + " | ".join(tail), path=str(final or dest))
+        raise FMUBuildError(f"building {final or dest} failed: " + " | ".join(tail), path=str(final or dest))
     return Path(built[-1])
 
 

@@ -15,8 +15,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from cosim.errors import FMUError
-from fmus.build import _EXIT, _LOADER, UNIT_EXPONENTS, _physics_files, run_fmu_builder, source_digest, stage_physics
+from fmus.build import FMUBuildError, _EXIT, _LOADER, UNIT_EXPONENTS, _physics_files, run_fmu_builder, source_digest, stage_physics
 from fmus.params import parameter_table
 from fmus.physics.interface import INPUTS, OUTPUTS
 
@@ -78,7 +77,7 @@ def build_fmu3(out_dir: str | Path, *, force: bool = True) -> Path:
         shutil.copy2(built, dest)
     with zipfile.ZipFile(dest) as z:
         if f"binaries/x86_64-linux/{FMU3_NAME}.so" not in z.namelist():  # FMI 3.0 platform tuple
-            raise FMUError(f"{dest}: built without binaries/x86_64-linux/{FMU3_NAME}.so "
+            raise FMUBuildError(f"{dest}: built without binaries/x86_64-linux/{FMU3_NAME}.so "
                            "(pythonfmu3 installed without its binaries?)", path=str(dest))
     stamp.write_text(digest + "\n")
     return dest

@@ -1,4 +1,4 @@
-"""`cosim export-ssp SCENARIO --out FILE.ssp`: the scenario's system as SSP 1.0 for other FMI masters (cosim.ssp)."""
+"""`cosim export-ssp SCENARIO --out FILE.ssp`: the scenario's system as SSP 1.0 for other FMI masters (cosim.fmi.ssp)."""
 from __future__ import annotations
 
 import argparse
@@ -18,7 +18,7 @@ def register(subparsers) -> None:
 
 def _export(args: argparse.Namespace) -> int:
     from cosim.scenario import load_scenario
-    from cosim.ssp import export_ssp
+    from cosim.fmi.ssp import export_ssp
 
     sc = load_scenario(args.scenario)
     out = args.out if args.out is not None else args.scenario.with_suffix(".ssp").name

@@ -1,5 +1,5 @@
 """`cosim fmu build [--out DIR]`: build the hydropneumatic FMU (FMI 2.0 co-simulation);
-`cosim fmu inspect FILE.fmu`: capabilities, variables, suggested mapping (cosim.inspect)."""
+`cosim fmu inspect FILE.fmu`: capabilities, variables, suggested mapping (cosim.fmi.inspect)."""
 from __future__ import annotations
 
 import argparse
@@ -23,15 +23,19 @@ def register(subparsers) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
-    from fmus.build import build_fmu
+    from cosim.errors import RunFailed
+    from fmus.build import FMUBuildError, build_fmu
 
-    path = build_fmu(args.out)
+    try:
+        path = build_fmu(args.out)
+    except FMUBuildError as exc:
+        raise RunFailed(str(exc)) from None
     print(path)
     return 0
 
 
 def _inspect(args: argparse.Namespace) -> int:
-    from cosim.inspect import inspect_fmu, render_report
+    from cosim.fmi.inspect import inspect_fmu, render_report
 
     print(render_report(inspect_fmu(args.fmu)), end="")
     return 0

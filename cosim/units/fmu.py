@@ -36,21 +36,13 @@ from typing import Any
 
 from cosim.connections import closest
 from cosim.errors import BadInput, FMICallError, FMUError, UnitError
+from cosim.fmi.description import read_description, read_fmu_variables, variable_infos
 from cosim.units import fmu_exit as _fmu_exit
 from cosim.units.base import UnitBase, Value, VariableInfo
 
 __all__ = ["FMUUnit", "read_fmu_variables"]
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
-_TYPE_NAMES = {
-    "Real": "Real",
-    "Float64": "Real",
-    "Float32": "Real",
-    "Integer": "Integer",
-    "Int32": "Integer",
-    "Int64": "Integer",
-    "Boolean": "Boolean",
-}
 
 # realpath -> (mtime, unzip dir): one extraction per FMU file per process
 _EXTRACTED: dict[str, tuple[float, str]] = {}
@@ -114,43 +106,6 @@ def _extract(path: Path) -> str:
     return d
 
 
-def _read_md(path: Path):
-    from fmpy import read_model_description
-
-    if not path.is_file():
-        raise FMUError(f"{path}: FMU file not found", path=str(path))
-    try:
-        return read_model_description(str(path), validate=False)
-    except Exception as exc:  # noqa: BLE001
-        raise FMUError(f"{path}: not a readable FMU ({exc})", path=str(path)) from None
-
-
-def _variable_infos(md) -> tuple[dict[str, VariableInfo], dict[str, tuple[str, int]]]:
-    infos: dict[str, VariableInfo] = {}
-    refs: dict[str, tuple[str, int]] = {}
-    for v in md.modelVariables:
-        typ = _TYPE_NAMES.get(v.type)
-        if typ is None:
-            continue  # String, Binary, Clock: not exchanged by this master
-        unit = v.unit
-        if unit is None and v.declaredType is not None:
-            unit = getattr(v.declaredType, "unit", None)
-        start: Any = v.start
-        if start is not None:
-            try:
-                start = {"Real": float, "Integer": int}.get(typ, lambda s: str(s).lower() in ("true", "1"))(start)
-            except (TypeError, ValueError):
-                start = None
-        infos[v.name] = VariableInfo(v.name, v.causality or "local", typ, unit, v.description or "", start)
-        refs[v.name] = (typ, v.valueReference)
-    return infos, refs
-
-
-def read_fmu_variables(path: str | os.PathLike) -> dict[str, VariableInfo]:
-    """The variables of an FMU file, by name, without loading it."""
-    return _variable_infos(_read_md(Path(path)))[0]
-
-
 class FMUUnit(UnitBase):
     """A co-simulation FMU (FMI 2.0 or 3.0) as a unit.
 
@@ -169,21 +124,12 @@ class FMUUnit(UnitBase):
         logging: bool = False,
     ) -> None:
         self.path = Path(path)
-        md = _read_md(self.path)
-        if md.coSimulation is None:
-            kinds = [k for k in ("modelExchange", "scheduledExecution") if getattr(md, k, None) is not None]
-            raise FMUError(
-                f"{self.path}: not a co-simulation FMU (it offers {', '.join(kinds) or 'no interface'}); "
-                "the master needs an FMI 2.0/3.0 co-simulation FMU",
-                path=str(self.path),
-            )
-        if md.fmiVersion not in ("2.0", "3.0"):
-            raise FMUError(f"{self.path}: FMI version {md.fmiVersion} is not supported (2.0 or 3.0)", path=str(self.path))
+        md = read_description(self.path, need_binary=False)  # archive, version, co-simulation (the binary: at setup)
         self.md = md
-        self.fmi3 = md.fmiVersion == "3.0"
+        self.fmi3 = md.fmiVersion.startswith("3")
         self.name = name or md.coSimulation.modelIdentifier
         self.can_rollback = bool(md.coSimulation.canGetAndSetFMUstate)
-        self._vars, self._refs = _variable_infos(md)
+        self._vars, self._refs = variable_infos(md)
         self.parameters = dict(parameters or {})
         for k in self.parameters:
             self._ref(k, writable=True)

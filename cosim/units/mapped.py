@@ -1,7 +1,7 @@
 """A vendor FMU seen through a port mapping: our names, our signs, SI units.
 
 Wraps :class:`cosim.units.fmu.FMUUnit`. Each mapped port is exposed under our name
-(docs/architecture.md) with ``ours = gain * vendor + offset`` (cosim.mapping resolves
+(docs/architecture.md) with ``ours = gain * vendor + offset`` (cosim.fmi.mapping resolves
 the gains from the declared units, signs and explicit gains); inputs are written as
 ``vendor = (ours - offset) / gain``. Unmapped vendor variables stay visible under their
 own names and units (record them, set parameters); the mapped vendor names are hidden
@@ -15,7 +15,7 @@ from pathlib import Path
 from collections.abc import Mapping, Sequence
 
 from cosim.errors import BadInput
-from cosim.mapping import PortMap, PortMapSpec, resolve_mapping
+from cosim.fmi.mapping import PortMap, PortMapSpec, resolve_mapping
 from cosim.units.base import UnitBase, Value, VariableInfo
 from cosim.units.fmu import FMUUnit
 
@@ -53,10 +53,10 @@ class MappedFMUUnit(UnitBase):
         parameters: Mapping[str, Value] | None = None,
         logging: bool = False,
     ) -> None:
-        from cosim.fmu_units import unit_definitions
-        from cosim.units.fmu import read_fmu_variables, _read_md
+        from cosim.fmi.units import unit_definitions
+        from cosim.fmi.description import read_description, read_fmu_variables
 
-        md = _read_md(Path(path))
+        md = read_description(path, need_binary=False)
         vendor = read_fmu_variables(path)
         ports, problems = resolve_mapping(mapping, vendor, definitions=unit_definitions(md), fmu=str(path))
         if problems:

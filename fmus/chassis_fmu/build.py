@@ -21,9 +21,7 @@ from typing import Any
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from cosim.errors import FMUError
-from fmus.build import rewrite_model_description, run_fmu_builder
-from cosim.fmu_units import DIM_NAMES, KNOWN_UNITS
+from fmus.build import UNIT_EXPONENTS, FMUBuildError, rewrite_model_description, run_fmu_builder
 
 __all__ = ["build_chassis_fmu", "build_chassis_fmu_isolated", "CHASSIS_FMU_NAME", "chassis_config"]
 
@@ -67,7 +65,7 @@ def build_chassis_fmu(out_dir: str | Path, *, params: Any, road: Any, track: str
         _complete(built, dest, config)
     with zipfile.ZipFile(dest) as z:
         if f"binaries/linux64/{CHASSIS_FMU_NAME}.so" not in z.namelist():
-            raise FMUError(f"{dest}: built without binaries/linux64/{CHASSIS_FMU_NAME}.so", path=str(dest))
+            raise FMUBuildError(f"{dest}: built without binaries/linux64/{CHASSIS_FMU_NAME}.so", path=str(dest))
     return dest
 
 
@@ -92,7 +90,7 @@ def build_chassis_fmu_isolated(out_dir: str | Path, *, params: Any, road: Any, t
     proc = subprocess.run([sys.executable, "-c", code], input=args, capture_output=True, text=True)
     built = [ln[6:] for ln in proc.stdout.splitlines() if ln.startswith("BUILT ")]
     if proc.returncode != 0 or not built:
-        raise FMUError(f"building the chassis FMU in {out_dir} failed: {proc.stderr.strip()[-1500:]}",
+        raise FMUBuildError(f"building the chassis FMU in {out_dir} failed: {proc.stderr.strip()[-1500:]}",
                        path=str(out_dir))
     return Path(built[-1])
 
@@ -115,9 +113,8 @@ def _completed_description(xml: bytes, config: dict[str, Any]) -> bytes:
             outputs.append(i)
     defs = ET.Element("UnitDefinitions")
     for u in sorted(set(units.values())):
-        dim, factor, _ = KNOWN_UNITS[u]
         ET.SubElement(ET.SubElement(defs, "Unit", name=u), "BaseUnit",
-                      {n: str(e) for n, e in zip(DIM_NAMES, dim) if e})
+                      {n: str(e) for n, e in UNIT_EXPONENTS[u].items()})
     root.insert(list(root).index(root.find("CoSimulation")) + 1, defs)
     old = root.find("ModelStructure")
     if old is not None:

@@ -15,7 +15,7 @@ from vendor_fmus import VENDOR_MAPPING, build_vendor_strut, isolated_build, mode
 
 from cosim.cli import main  # noqa: E402
 from cosim.errors import FMUError  # noqa: E402
-from cosim.inspect import inspect_fmu, render_report  # noqa: E402
+from cosim.fmi.inspect import inspect_fmu, render_report  # noqa: E402
 
 
 @pytest.fixture(scope="module")

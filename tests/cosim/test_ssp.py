@@ -26,7 +26,7 @@ from vendor_fmus import VENDOR_MAPPING, build_vendor_strut, isolated_build  # no
 from cosim.cli import main  # noqa: E402
 from cosim.errors import BadInput, ScenarioError  # noqa: E402
 from cosim.scenario import load_scenario  # noqa: E402
-from cosim.ssp import SSC_NS, SSD_NS, export_ssp  # noqa: E402
+from cosim.fmi.ssp import SSC_NS, SSD_NS, export_ssp  # noqa: E402
 
 N = 300
 CHASSIS_OUT = ["hull.z", "hull.pitch", "hull.vz", "tension.displacement"] + [f"cylinder[{i}].displacement" for i in range(1, 7)]

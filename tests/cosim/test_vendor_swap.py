@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "vendor"))
 from vendor_fmus import P_ATM, STRUT_DEFAULTS_SI, VENDOR_MAPPING, SIStrutUnit, build_vendor_strut  # noqa: E402
 
 from cosim.errors import FMICallError, ScenarioError  # noqa: E402
-from cosim.mapping import PortMapSpec  # noqa: E402
+from cosim.fmi.mapping import PortMapSpec  # noqa: E402
 from cosim.scenario import scenario_from_dict  # noqa: E402
 
 SERIES = (["time", "chassis.hull.z", "chassis.hull.pitch", "hydraulics.tension.force"]
@@ -187,7 +187,7 @@ def test_no_rollback_refuses_iterative(vendor_fmu):
 ])
 def test_mapping_mismatches_name_both_sides(vendor_fmu, key, entry, words):
     """Each mismatch is a ScenarioError at units.hydraulics.mapping.<key> naming our port and theirs."""
-    from cosim.vendor_fmu import hydraulics_variables
+    from cosim.fmi.vendor import hydraulics_variables
 
     d = scenario_dict(vendor_fmu)
     d["units"]["hydraulics"]["mapping"][key] = entry

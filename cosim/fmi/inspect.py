@@ -7,7 +7,7 @@ port the chassis exchanges with the hydraulic unit (``cylinder[i].displacement``
 ``.velocity`` in, ``cylinder[i].force`` out, ``tension.*``) the vendor variable that
 fits best by causality, dimension (from its unit) and name. :func:`render_report`
 prints it, ending with a YAML block (``units.hydraulics`` with its ``mapping``, see
-cosim.mapping) ready to paste into a scenario.
+cosim.fmi.mapping) ready to paste into a scenario.
 
 Guessing is only a start: the sign is read from the variable's description
 ("extension positive" -> ``sign: -1``) when it says, otherwise left at +1 with a comment.
@@ -19,10 +19,10 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cosim.errors import FMUError
-from cosim.fmu_units import SIUnit, si_unit, unit_definitions
+from cosim.fmi.description import fixed_step_s, read_description, unit_of
+from cosim.fmi.units import SIUnit, si_unit, unit_definitions
 
-__all__ = ["FMUReport", "Suggestion", "inspect_fmu", "suggest_mapping", "render_report", "CHASSIS_PORTS", "fixed_step_s"]
+__all__ = ["FMUReport", "Suggestion", "inspect_fmu", "suggest_mapping", "render_report", "CHASSIS_PORTS"]
 
 # our hydraulic port -> (causality, SI unit) for the ports the chassis connects
 CHASSIS_PORTS: dict[str, tuple[str, str]] = {}
@@ -73,58 +73,6 @@ class FMUReport:
     default_step_s: float | None
     variables: dict[str, list[tuple[str, str, str | None, str]]] = field(default_factory=dict)
     suggestions: list[Suggestion] = field(default_factory=list)
-
-
-def fixed_step_s(md) -> float | None:
-    """The one communication step a co-simulation FMU accepts, or None if it takes any.
-
-    FMI 3.0 declares ``fixedInternalStepSize``; an FMI 2.0 FMU that cannot handle a
-    variable communication step size is held to its DefaultExperiment stepSize (what
-    fixed-step exports such as Amesim's declare), when it gives one.
-    """
-    cs = md.coSimulation
-    if cs is None:
-        return None
-    fixed = getattr(cs, "fixedInternalStepSize", None)
-    if fixed:
-        return float(fixed)
-    if not cs.canHandleVariableCommunicationStepSize and md.defaultExperiment is not None \
-            and md.defaultExperiment.stepSize:
-        return float(md.defaultExperiment.stepSize)
-    return None
-
-
-def _read(path: Path):
-    """The model description of a co-simulation FMU; FMUError saying what is wrong otherwise.
-
-    (The same checks as cosim.run.check_fmu_file, without importing the chassis: a bare
-    `import pybullet` prints to stdout, which would spoil the YAML block.)
-    """
-    import zipfile
-
-    def bad(why: str) -> FMUError:
-        return FMUError(f"{path}: {why}; give an FMI 2.0/3.0 co-simulation .fmu file", path=str(path))
-
-    if not path.exists():
-        raise bad("file not found")
-    if path.is_dir() or not zipfile.is_zipfile(path):
-        raise bad("not an FMU (not a zip archive)")
-    with zipfile.ZipFile(path) as z:
-        if "modelDescription.xml" not in z.namelist():
-            raise bad("not an FMU (no modelDescription.xml inside)")
-    from fmpy import read_model_description
-
-    try:
-        md = read_model_description(str(path), validate=False)
-    except Exception as exc:  # noqa: BLE001 - any parse failure is the file's fault
-        raise bad(f"cannot read modelDescription.xml ({exc})") from None
-    if not md.fmiVersion.startswith(("2", "3")):
-        raise bad(f"FMI {md.fmiVersion} is not supported")
-    if md.coSimulation is None:
-        kinds = [k for k, v in (("model exchange", md.modelExchange),
-                                ("scheduled execution", getattr(md, "scheduledExecution", None))) if v is not None]
-        raise bad(f"not a co-simulation FMU (it offers only {', '.join(kinds) or 'no interface'})")
-    return md
 
 
 def _tokens(name: str) -> list[str]:
@@ -182,7 +130,7 @@ def suggest_mapping(md) -> list[Suggestion]:
         for v in md.modelVariables:
             if v.causality != causality or v.type not in ("Real", "Float64", "Float32"):
                 continue
-            vu = si_unit(_unit_of(v), defs)
+            vu = si_unit(unit_of(v), defs)
             s = _score(port, v, vu, want)
             if s is not None and (best_score is None or s > best_score):
                 best, best_score = v, s
@@ -190,7 +138,7 @@ def suggest_mapping(md) -> list[Suggestion]:
             out.append(Suggestion(port, None, None, 1, f"no {causality} with a fitting name and unit ({unit})"))
             continue
         sign, why = _sign(best.description or "")
-        vu_name = _unit_of(best)
+        vu_name = unit_of(best)
         vu = si_unit(vu_name, defs)
         conv = (f"{vu_name} -> {unit}: x {vu.factor:g}" if vu is not None and vu.factor != 1 else
                 f"in {unit}" if vu is not None else "unit not declared: add unit: or gain:")
@@ -198,17 +146,10 @@ def suggest_mapping(md) -> list[Suggestion]:
     return out
 
 
-def _unit_of(v) -> str | None:
-    u = v.unit
-    if u is None and v.declaredType is not None:
-        u = getattr(v.declaredType, "unit", None)
-    return u
-
-
 def inspect_fmu(path: str | Path) -> FMUReport:
     """Read an FMU's description into a report; FMUError (exit 2) for a missing/bad/non-CS file."""
     path = Path(path)
-    md = _read(path)
+    md = read_description(path)
     cs = md.coSimulation
     rep = FMUReport(
         path=path, fmi_version=md.fmiVersion, model_name=md.modelName or "", generation_tool=md.generationTool or "",
@@ -219,7 +160,7 @@ def inspect_fmu(path: str | Path) -> FMUReport:
     for v in md.modelVariables:
         group = {"calculatedParameter": "parameter", "structuralParameter": "parameter"}.get(v.causality, v.causality)
         if group in ("parameter", "input", "output", "independent"):
-            rep.variables.setdefault(group, []).append((v.name, v.type, _unit_of(v), v.description or ""))
+            rep.variables.setdefault(group, []).append((v.name, v.type, unit_of(v), v.description or ""))
     rep.suggestions = suggest_mapping(md)
     return rep
 

@@ -15,7 +15,7 @@ names (index patterns allowed), each entry naming the vendor's variable::
 Conversion (one affine map per port, ours = G * vendor + O, SI on our side):
 
 * default: from the vendor's declared unit (or ``unit:``, overriding it), read from the
-  model description's UnitDefinitions or cosim.fmu_units.KNOWN_UNITS:
+  model description's UnitDefinitions or cosim.fmi.units.KNOWN_UNITS:
   ``G = sign * factor``, ``O = sign * unit_offset + offset``;
 * explicit: ``gain:`` given -> ``G = gain``, ``O = offset`` (no unit check, no sign).
 
@@ -37,7 +37,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from cosim.fmu_units import SIUnit, dim_text, si_unit
+from cosim.fmi.units import SIUnit, dim_text, si_unit
 
 __all__ = ["PortMapSpec", "PortMap", "MappingProblem", "resolve_mapping", "hydraulic_ports", "expand_entry"]
 

@@ -14,7 +14,7 @@
   DefaultExperiment (start/stop time) and an annotation with the master settings.
 
 A scenario with ``units.hydraulics.mapping`` is exported at the vendor FMU's own names:
-each connection's gain/offset is composed with the mapping's (cosim.mapping), so the SSP
+each connection's gain/offset is composed with the mapping's (cosim.fmi.mapping), so the SSP
 needs no adapter. What SSP cannot carry is refused (cosim.errors.ScenarioError, located):
 events after the start time (SSP has no schedule).
 
@@ -32,7 +32,7 @@ from typing import Any
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from cosim.errors import BadInput, Problem, ScenarioError
+from cosim.errors import BadInput, Problem, RunFailed, ScenarioError
 
 __all__ = ["export_ssp", "SSPExport", "SSD_NS", "SSC_NS", "SSV_NS"]
 
@@ -65,12 +65,13 @@ def _located(scenario: Any, loc: tuple, msg: str) -> ScenarioError:
 
 
 def _hydraulic_fmu(scenario: Any) -> Path:
-    from cosim.run import builtin_fmu_path, check_fmu_file
+    from cosim.fmi.description import fmu_problem
+    from cosim.run import builtin_fmu_path
 
     spec = scenario.units.hydraulics
     if spec.path == "builtin":
         return builtin_fmu_path()
-    why = check_fmu_file(Path(spec.path))
+    why = fmu_problem(spec.path)
     if why:
         raise _located(scenario, ("units", "hydraulics", "path"), why)
     return Path(spec.path)
@@ -78,14 +79,14 @@ def _hydraulic_fmu(scenario: Any) -> Path:
 
 def _ports(scenario: Any, fmu: Path) -> dict[str, Any]:
     """Our port name -> PortMap (mapping) for a mapped hydraulic FMU; {} otherwise."""
-    from cosim.fmu_units import unit_definitions
-    from cosim.mapping import resolve_mapping
-    from cosim.units.fmu import _read_md, read_fmu_variables
+    from cosim.fmi.units import unit_definitions
+    from cosim.fmi.mapping import resolve_mapping
+    from cosim.fmi.description import read_description, read_fmu_variables
 
     mapping = scenario.units.hydraulics.mapping
     if not mapping:
         return {}
-    ports, problems = resolve_mapping(mapping, read_fmu_variables(fmu), definitions=unit_definitions(_read_md(fmu)),
+    ports, problems = resolve_mapping(mapping, read_fmu_variables(fmu), definitions=unit_definitions(read_description(fmu)),
                                       fmu=fmu.name)
     if problems:  # hydraulics_variables reports these with lines; this is a fallback
         raise BadInput("; ".join(f"{p.key}: {p.message}" for p in problems))
@@ -100,8 +101,9 @@ def export_ssp(scenario: Any, out: str | Path) -> SSPExport:
     """
     from cosim.run import build_units
     from cosim.scenario import expand_connections, split_endpoint
-    from cosim.units.fmu import read_fmu_variables
-    from cosim.vendor_fmu import apply_capabilities
+    from cosim.fmi.description import read_fmu_variables
+    from cosim.fmi.vendor import apply_capabilities
+    from fmus.build import FMUBuildError
     from fmus.chassis_fmu import build_chassis_fmu_isolated
 
     out = Path(out)
@@ -151,8 +153,11 @@ def export_ssp(scenario: Any, out: str | Path) -> SSPExport:
 
     ch_params = scenario.units.chassis.parameters.model_copy(update={"speed_m_per_s": scenario.speed_kmh / 3.6})
     with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
-        ch_fmu = build_chassis_fmu_isolated(Path(tmp), params=ch_params, road=scenario.road.to_chassis_road(),
-                                           track=scenario.units.chassis.track)
+        try:
+            ch_fmu = build_chassis_fmu_isolated(Path(tmp), params=ch_params, road=scenario.road.to_chassis_road(),
+                                               track=scenario.units.chassis.track)
+        except FMUBuildError as exc:
+            raise RunFailed(f"the chassis FMU could not be built: {exc}") from None
         info = {"hydraulics": (fmu, {k: (v.causality, v.type, v.unit) for k, v in hyd_vars.items()}, fmu_start),
                 "chassis": (ch_fmu, {k: (v.causality, v.type, v.unit) for k, v in ch_vars.items()}, {})}
         ssd = _ssd(scenario, info, conns)

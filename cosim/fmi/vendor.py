@@ -4,10 +4,10 @@ Both functions report problems with their YAML lines (cosim.errors.ScenarioError
 naming the FMU and the scenario field:
 
 * :func:`hydraulics_variables`: the hydraulic unit's variables as the scenario sees them
-  (our port names through ``units.hydraulics.mapping``, see cosim.mapping; the FMU's own
+  (our port names through ``units.hydraulics.mapping``, see cosim.fmi.mapping; the FMU's own
   names without one); every mapping problem names both sides.
 * :func:`apply_capabilities`: ``iterative`` needs canGetAndSetFMUstate; a fixed-step FMU
-  (cosim.inspect.fixed_step_s) is stepped only at its step: the macro step must be a
+  (cosim.fmi.description.fixed_step_s) is stepped only at its step: the macro step must be a
   whole multiple of it, ``step_s`` (if given) must equal it, and the returned scenario
   sets ``step_s`` to it so the master sub-steps the FMU.
 """
@@ -30,16 +30,16 @@ def _problem(scenario: Any, loc: tuple, msg: str) -> Problem:
 
 def hydraulics_variables(scenario: Any, fmu_path: Path) -> dict[str, Any]:
     """The hydraulic unit's variables (mapped if the scenario maps); ScenarioError on mapping problems."""
-    from cosim.fmu_units import unit_definitions
-    from cosim.mapping import resolve_mapping
-    from cosim.units.fmu import _read_md, read_fmu_variables
+    from cosim.fmi.units import unit_definitions
+    from cosim.fmi.mapping import resolve_mapping
+    from cosim.fmi.description import read_description, read_fmu_variables
     from cosim.units.mapped import mapped_variables
 
     vendor = read_fmu_variables(fmu_path)
     mapping = scenario.units.hydraulics.mapping
     if not mapping:
         return vendor
-    ports, problems = resolve_mapping(mapping, vendor, definitions=unit_definitions(_read_md(Path(fmu_path))),
+    ports, problems = resolve_mapping(mapping, vendor, definitions=unit_definitions(read_description(fmu_path)),
                                       fmu=Path(fmu_path).name)
     if problems:
         raise ScenarioError(scenario.source.path, [
@@ -49,11 +49,10 @@ def hydraulics_variables(scenario: Any, fmu_path: Path) -> dict[str, Any]:
 
 def apply_capabilities(scenario: Any, fmu_path: Path) -> Any:
     """The scenario as the FMU's capabilities allow it (step_s set for a fixed-step FMU); ScenarioError if not."""
-    from cosim.inspect import fixed_step_s
+    from cosim.fmi.description import fixed_step_s, read_description
     from cosim.scenario import IterativeSpec
-    from cosim.units.fmu import _read_md
 
-    md = _read_md(Path(fmu_path))
+    md = read_description(fmu_path)
     name = Path(fmu_path).name
     problems = []
     m = scenario.master
