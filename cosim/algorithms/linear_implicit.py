@@ -48,7 +48,8 @@ from cosim.errors import BadInput, CapabilityError
 from cosim.units.base import InputLaw
 
 if TYPE_CHECKING:
-    from cosim.master import Core, System
+    from cosim.core import Core
+    from cosim.master import System
 
 __all__ = ["LinearImplicit"]
 
@@ -59,7 +60,7 @@ def _port(name: str) -> str:
 
 @dataclass
 class _Provider:
-    """One provider unit's wiring to the receiver (indices into the core's tables)."""
+    """One provider unit's wiring to the receiver (unit index and slots, see cosim.core)."""
 
     unit: int
     # receiver outputs that drive this provider (indices into the receiver's outputs)
@@ -150,12 +151,12 @@ class LinearImplicit(Algorithm):
         self.probes_total = self.refinements = 0
         self._g = {}
         self._prov = []
-        r_in, r_out = core.in_names[r], core.out_names[r]
+        r_in, r_out = core.input_names(r), core.output_names(r)
         for p in range(core.n_units):
             if p == r:
                 continue
-            outs = sorted({i for j, (s_, i, g, o, real, ident) in enumerate(core.routes[p]) if s_ == r and real})
-            to_r = [(jr, i, g) for jr, (s_, i, g, o, real, ident) in enumerate(core.routes[r]) if s_ == p and real]
+            outs = sorted({x.output for x in core.routes(p) if x.source == r and x.real})
+            to_r = [(jr, x.output, x.gain) for jr, x in enumerate(core.routes(r)) if x.source == p and x.real]
             if not outs or not to_r:
                 continue
             attribution: dict[tuple[int, int], int] = {}
@@ -183,6 +184,7 @@ class LinearImplicit(Algorithm):
             raise BadInput("linear-implicit: " + "; ".join(problems)
                            + (" (jacobian: ports keeps only same-port terms)" if self.jacobian == "full" else ""),
                            field="algorithm.jacobian")
+        self._r_in, self._r_out = r_in, r_out
         self._jac: list[dict[tuple[int, int], float]] = [{} for _ in self._prov]
         self._jac_h: list[float] = [0.0 for _ in self._prov]
 
@@ -195,21 +197,14 @@ class LinearImplicit(Algorithm):
         length, inputs at the end (constant) or interpolated (otherwise)."""
         r = self._r
         if depth == 0:
-            saved = list(core.hist[r])
-            core.publish(r, y_end)
-            try:
-                core.advance(u, t, hh)
-            finally:
-                core.hist[r][:] = saved
-                core.fresh[r] = False
+            core.advance_assuming(u, t, hh, r, y_end)
             return
         new = list(cur)
         new[r] = y_end
-        end = core.held_inputs(u, new, correction=True)
-        start = core.held_inputs(u, cur, correction=True)
-        m = max(1, int(round(core.sub[u] * hh / self._h)))
+        end = core.inputs_from(u, new, correction=True)
+        start = core.inputs_from(u, cur, correction=True)
+        m = max(1, int(round(core.substeps(u) * hh / self._h)))
         hs = hh / m
-        setter, step = core.setters[u], core.steppers[u]
         for k in range(m):
             if core.order == 0:
                 vals = end
@@ -217,18 +212,17 @@ class LinearImplicit(Algorithm):
                 w = (k + 0.5) / m
                 vals = [a + w * (b - a) if isinstance(a, float) else b for a, b in zip(start, end)]
             if k == 0 or core.order > 0:
-                core.inputs[u][:] = vals
-                setter(vals)
-            step(t + k * hs, hs)
+                core.set_inputs(u, vals)
+            core.step(u, t + k * hs, hs)
 
     def _predict(self, core: "Core", cur: list[list[Any]], hh: float) -> list[Any]:
         """The receiver's outputs after hh (s), extrapolated linearly from its last two samples."""
-        hs = core.hist[self._r]
-        y = list(cur[self._r])
-        if len(hs) < 2:
+        r = self._r
+        y = list(cur[r])
+        if core.n_samples(r) < 2:
             return y
         f = hh / self._h
-        return [a + f * (b - c) if isinstance(a, float) else a for a, b, c in zip(y, hs[0], hs[1])]
+        return [a + f * (b - c) if isinstance(a, float) else a for a, b, c in zip(y, core.sample(r, 0), core.sample(r, 1))]
 
     def _probe(self, core: "Core", k: int, cur: list[list[Any]], y_hat: list[Any], t: float, h: float,
                depth: int, refresh: bool) -> list[Any]:
@@ -237,19 +231,17 @@ class LinearImplicit(Algorithm):
         predicted outputs."""
         pr = self._prov[k]
         p = pr.unit
-        unit = core.units[p]
-        read = core.getters[p]
-        token = unit.save_state()
+        token = core.save_state(p)
         try:
             self._run(core, p, cur, y_hat, t, h, depth)
-            pred = read()
+            pred = core.read(p)
             self.probes_total += 1
             if refresh:
                 jac = self._jac[k]
                 jac.clear()
                 self._jac_h[k] = h
                 for gi, group in enumerate(pr.groups):
-                    unit.restore_state(token)
+                    core.restore_state(p, token)
                     y = list(y_hat)
                     delta = {}
                     for i in group:
@@ -257,13 +249,13 @@ class LinearImplicit(Algorithm):
                         y[i] += d
                         delta[i] = d
                     self._run(core, p, cur, y, t, h, depth)
-                    out = read()
+                    out = core.read(p)
                     self.probes_total += 1
                     for jr, ip, gf in pr.to_r:
                         i = pr.attribution.get((jr, gi))
                         if i is not None:
                             jac[(jr, i)] = gf * (out[ip] - pred[ip]) / delta[i]
-            unit.restore_state(token)
+            core.restore_state(p, token)
         finally:
             core.free_state(p, token)
         return pred
@@ -271,7 +263,7 @@ class LinearImplicit(Algorithm):
     def _law(self, core: "Core", cur: list[list[Any]], t: float, h: float, depth: int, refresh: bool):
         """The receiver's law over [t, t + h] and, per receiver input slot, (rate, [(output, g)])."""
         r = self._r
-        r_in, r_out = core.in_names[r], core.out_names[r]
+        r_in, r_out = self._r_in, self._r_out
         y_r = cur[r]
         y_hat = self._predict(core, cur, h)
         terms, rates, parts = [], [], {}
@@ -295,22 +287,19 @@ class LinearImplicit(Algorithm):
         the end. Splits the interval in two (rolling every unit back) while the law's force at
         the end misses the providers' by more than the tolerance."""
         r = self._r
-        units = core.units
         nu = core.n_units
         ta, hh = t + j0 * g, (j1 - j0) * g
         split_ok = depth < self.max_refinements and j1 - j0 >= 2
-        tokens = [units[u].save_state() for u in range(nu)] if split_ok else None
+        tokens = [core.save_state(u) for u in range(nu)] if split_ok else None
         try:
             law, parts = self._law(core, cur, ta, hh, depth, refresh or depth > 0)
-            held = core.held_inputs(r, cur, correction=True)
-            core.inputs[r][:] = held
-            if core.setters[r] is not None:
-                core.setters[r](held)
-            units[r].set_input_law(law)
-            m = core.sub[r] if depth == 0 else 1
+            held = core.inputs_from(r, cur, correction=True)
+            core.set_inputs(r, held)
+            core.units[r].set_input_law(law)
+            m = core.substeps(r) if depth == 0 else 1
             hs = hh / m
             for q in range(m):
-                core.steppers[r](ta + q * hs, hs)
+                core.step(r, ta + q * hs, hs)
             new = list(cur)
             new[r] = core.read(r)
             for u in range(nu):
@@ -319,7 +308,7 @@ class LinearImplicit(Algorithm):
                     new[u] = core.read(u)
             if split_ok and self._defect(core, cur, new, held, parts, hh) > 1.0:
                 for u in range(nu):
-                    units[u].restore_state(tokens[u])
+                    core.restore_state(u, tokens[u])
                 self.refinements += 1
                 jm = (j0 + j1) // 2
                 mid = self._interval(core, t, g, j0, jm, cur, depth + 1, refresh)
@@ -337,7 +326,7 @@ class LinearImplicit(Algorithm):
         e.g. a linearised stop pulling before contact)."""
         worst = 0.0
         r = self._r
-        applied = core.units[r].applied_inputs(core.in_names[r])
+        applied = core.units[r].applied_inputs(self._r_in)
         rel, ab = self.refine_rel_tol, self.refine_abs_tol
         for k, pr in enumerate(self._prov):
             for jr, i, gf in pr.to_r:
@@ -352,14 +341,14 @@ class LinearImplicit(Algorithm):
     def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
         r = self._r
         refresh = n % self.refresh_every == 0 or not any(self._jac)
-        cur = [core.hist[u][0] for u in range(core.n_units)]
+        cur = [core.sample(u) for u in range(core.n_units)]
         self._h = h
         g = self._granule(core, h)
         new = self._interval(core, t, g, 0, int(round(h / g)), cur, 0, refresh)
         for u in range(core.n_units):
             core.publish(u, new[u])
         # what the receiver actually applied over its last interval (recorder and energy ports see it)
-        core.inputs[r][:] = core.units[r].applied_inputs(core.in_names[r])
+        core.record_inputs(r, core.units[r].applied_inputs(self._r_in))
         core.end_macro_step()
 
     def _granule(self, core: "Core", h: float) -> float:

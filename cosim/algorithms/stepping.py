@@ -11,9 +11,10 @@
   ``relaxation`` (0 < w <= 1) blends iterates: y <- y_prev + w (y_new - y_prev). Needs
   every unit to roll back (:class:`cosim.errors.CapabilityError` otherwise).
 
-An algorithm acts through the master's core (:class:`cosim.master.Core`): ``advance``
-sets a unit's inputs and steps it, ``read`` fetches its outputs, ``publish`` makes them
-the sample at t_n+1 (fresh for later units), ``push_iterate`` replaces that sample.
+An algorithm acts only through the master's core (:class:`cosim.core.Core`, its
+interface in that module's docstring): ``advance`` sets a unit's inputs and steps it,
+``read`` fetches its outputs, ``publish`` makes them the sample at t_n+1 (fresh for later
+units), ``push_iterate`` replaces that sample, ``end_macro_step`` closes the step.
 """
 from __future__ import annotations
 
@@ -24,7 +25,8 @@ from typing import TYPE_CHECKING
 from cosim.errors import BadInput, CapabilityError
 
 if TYPE_CHECKING:
-    from cosim.master import Core, System
+    from cosim.core import Core
+    from cosim.master import System
 
 __all__ = ["Algorithm", "Jacobi", "GaussSeidel", "Iterative", "make_algorithm", "ALGORITHMS"]
 
@@ -152,15 +154,14 @@ class Iterative(Algorithm):
 
     def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
         nu = core.n_units
-        units = core.units
         advance, read = core.advance, core.read
-        watch = core.connected_outputs  # per unit: indices of outputs that feed inputs
-        tokens = [units[u].save_state() for u in range(nu)]
+        watch = [core.connected_outputs(u) for u in range(nu)]  # per unit: outputs that feed inputs
+        tokens = [core.save_state(u) for u in range(nu)]
         try:
             for u in range(nu):
                 advance(u, t, h)
             prev = [read(u) for u in range(nu)]
-            if core.refresh:
+            if core.has_feedthrough:
                 core.refresh_outputs(prev)
             for u in range(nu):
                 core.publish(u, prev[u])
@@ -170,11 +171,11 @@ class Iterative(Algorithm):
             converged = False
             while k < self.max_iterations:
                 for u in range(nu):
-                    units[u].restore_state(tokens[u])
+                    core.restore_state(u, tokens[u])
                 for u in range(nu):
                     advance(u, t, h)
                 new = [read(u) for u in range(nu)]
-                if core.refresh:
+                if core.has_feedthrough:
                     core.refresh_outputs(new)
                 k += 1
                 converged = True

@@ -1,0 +1,580 @@
+"""The master's compiled system state and the narrow interface the algorithms step it through.
+
+:class:`Core` is built by :class:`cosim.master.Master` at the start of a run from a
+:class:`cosim.master.System`: the outputs read each step, the connected inputs of every
+unit as :class:`Route` records, the event-written inputs, the sample history the
+extrapolation draws on and the power ports (:class:`PortWiring`). Units are addressed by
+their index ``u`` (the order of ``System.units``); a unit's outputs and inputs by slot
+(the order of :meth:`Core.output_names` / :meth:`Core.input_names`). Values are SI in
+each unit's own signs; times in s.
+
+What an algorithm may use (everything else is the master's):
+
+* topology, read only: ``n_units``, ``unit_names``, ``units`` (capabilities only:
+  ``accepts_input_law``, ``set_input_law``, ``applied_inputs``, ``step_granule_s``),
+  :meth:`input_names`, :meth:`output_names`, :meth:`routes`, :meth:`connected_outputs`,
+  :meth:`substeps`, ``order`` (extrapolation order), ``has_feedthrough``;
+* samples: :meth:`sample` (the outputs published at t_n, k = 0, and before),
+  :meth:`n_samples`;
+* stepping: :meth:`advance` (inputs from the extrapolated samples, then step, in
+  sub-steps), :meth:`advance_assuming` (the same with one unit's sample at t_n+1 taken
+  as given), :meth:`set_inputs` / :meth:`step` (explicit inputs, plain step),
+  :meth:`record_inputs` (the inputs a unit applied, for observers and power ports),
+  :meth:`inputs_from` (a unit's inputs for given source outputs), :meth:`read`;
+* the macro step's result: :meth:`publish` (the sample at t_n+1), :meth:`push_iterate`
+  (replace it), :meth:`refresh_outputs` (feedthrough units re-read),
+  :meth:`end_macro_step` (once per macro step, last);
+* rollback: :meth:`save_state`, :meth:`restore_state`, :meth:`free_state`;
+* speed: :meth:`compile_fast` (a generated jacobi / gauss-seidel step).
+
+Inputs are extrapolated as the mean over the coming (sub-)step of the polynomial through
+the last 1/2/3 samples (cosim.algorithms.extrapolation); Integer and Boolean inputs are
+copied from the newest sample.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+from cosim.algorithms.correction import EnergyCorrection, PowerPort, find_power_ports
+from cosim.algorithms.extrapolation import mean_weights
+from cosim.connections import split_ref
+from cosim.errors import BadInput, ConnectionError
+from cosim.units.base import Unit, VariableInfo
+
+if TYPE_CHECKING:
+    from cosim.master import System
+
+__all__ = ["Core", "Route", "PortWiring"]
+
+
+class Route(NamedTuple):
+    """One connected input slot of a unit: ``input = gain * output + offset``.
+
+    source: index of the unit driving it; output: slot in that unit's read outputs;
+    gain, offset: the connection's (target unit per source unit, target unit);
+    real: the input is Real (extrapolated) rather than Integer/Boolean (copied);
+    identity: gain 1 and offset 0 (copied without arithmetic).
+    """
+
+    source: int
+    output: int
+    gain: float
+    offset: float
+    real: bool
+    identity: bool
+
+
+class PortWiring(NamedTuple):
+    """A power port in slots: the force into unit ``a`` and the velocity out of it.
+
+    a: the unit receiving the force; force_slot: its input slot; b: the unit producing
+    the force; force_output: b's output slot; velocity_output: a's output slot of the
+    velocity; velocity_slot: b's input slot it drives; force_gain/offset,
+    velocity_gain/offset: the two connections'; sign: the port's power sign.
+    """
+
+    a: int
+    force_slot: int
+    b: int
+    force_output: int
+    velocity_output: int
+    velocity_slot: int
+    force_gain: float
+    force_offset: float
+    velocity_gain: float
+    velocity_offset: float
+    sign: float
+
+
+class Core:
+    """The compiled system: read outputs, routed inputs, history, ports (module docstring)."""
+
+    def __init__(
+        self,
+        system: "System",
+        *,
+        order: int,
+        substeps: Mapping[str, int],
+        correction: EnergyCorrection | None,
+        measure_ports: bool,
+        event_targets: list[tuple[str, str]],
+        feedthrough: Sequence[str] = (),
+        read: Mapping[str, set[str]] | None = None,
+    ) -> None:
+        self.units = system.units
+        self.n_units = len(self.units)
+        self.unit_names = [u.name for u in self.units]
+        idx = {n: i for i, n in enumerate(self.unit_names)}
+        self.order = order
+        vars_ = system.variables
+        # outputs read each step: all, or (read given) the connected ones plus those observers need
+        needed: dict[str, set[str]] | None = None
+        if read is not None:
+            needed = {n: set(read.get(n, ())) for n in self.unit_names}
+            for c in system.connections:
+                needed[c.source_unit].add(c.source_var)
+        self._out_names = [
+            [n for n, v in vars_[u.name].items() if v.causality == "output" and (needed is None or n in needed[u.name])]
+            for u in self.units
+        ]
+        out_index = [{n: i for i, n in enumerate(names)} for names in self._out_names]
+        # driven inputs: connected ones (set every step) and event-only ones (set when an event fires)
+        self._in_names: list[list[str]] = [[] for _ in self.units]
+        routes: list[list[Route]] = [[] for _ in self.units]
+        self._connected_outputs: list[list[int]] = [[] for _ in self.units]
+        for c in system.connections:
+            tu, su = idx[c.target_unit], idx[c.source_unit]
+            si = out_index[su][c.source_var]
+            real = vars_[c.target_unit][c.target_var].type == "Real"
+            self._in_names[tu].append(c.target_var)
+            routes[tu].append(Route(su, si, c.gain, c.offset, real, c.is_identity))
+            if si not in self._connected_outputs[su]:
+                self._connected_outputs[su].append(si)
+        self._routes: list[tuple[Route, ...]] = [tuple(rs) for rs in routes]
+        self._ev_names: list[list[str]] = [[] for _ in self.units]
+        for uname, var in event_targets:
+            u = idx[uname]
+            if var not in self._in_names[u] and var not in self._ev_names[u]:
+                self._ev_names[u].append(var)
+        self._ev_slot = [{n: j for j, n in enumerate(names)} for names in self._ev_names]
+        self._ev_inputs = [[_start(vars_[u.name][n]) for n in names] for u, names in zip(self.units, self._ev_names)]
+        self._ev_setters: list[Any] = []
+        self._real_slots = [[j for j, r in enumerate(rs) if r.real] for rs in self._routes]
+        self._in_slot = [{n: j for j, n in enumerate(names)} for names in self._in_names]
+        self._getters: list[Any] = []
+        self._setters: list[Any] = []
+        self._steppers: list[Any] = []
+        self._inputs: list[list[Any]] = [[_start(vars_[u.name][n]) for n in names]
+                                         for u, names in zip(self.units, self._in_names)]
+        self._sub = [int(substeps.get(n, 1)) for n in self.unit_names]
+        self._refresh = [idx[n] for n in feedthrough if self._routes[idx[n]]]
+        self.has_feedthrough = bool(self._refresh)
+        self._refreshed: dict[int, list[Any]] = {}
+        self._keep = max(order + 1, 2)
+        self._hist: list[list[list[Any]]] = [[] for _ in self.units]
+        self._fresh = [False] * self.n_units
+        self.fast_ok = False
+        # power ports
+        self.correction = correction
+        self.ports: list[PowerPort] = []
+        self._wiring: list[PortWiring] = []
+        self._port_delta: list[float] = []
+        self._port_delta_b: list[float] = []
+        self._port_v2: list[float] = []
+        self._port_sig: list[list[float]] = []
+        self._port_step: list[float] = []
+        self._port_total: list[float] = []
+        self._unit_ports: list[list[tuple[int, int, int]]] = [[] for _ in self.units]  # (slot, port, which)
+        ports: list[PowerPort] = []
+        if correction is not None:
+            ports = list(correction.ports) if correction.ports is not None else find_power_ports(
+                system.connections, vars_, sign=correction.sign
+            )
+            if not ports:
+                raise BadInput(
+                    "energy correction: no force/velocity port found (a force connection into a unit "
+                    "in N paired with a velocity connection out of it in m/s); list ports explicitly",
+                    field="correction.ports",
+                )
+        elif measure_ports:
+            ports = find_power_ports(system.connections, vars_, sign=1.0)
+        for p in ports:
+            self._add_port(p, system, idx, out_index)
+        self._apply_correction = correction is not None and correction.apply
+        self._h = 0.0
+
+    def _add_port(self, p: PowerPort, system: "System", idx: dict, out_index: list) -> None:
+        fa, fvar = split_ref(p.force)
+        va, vvar = split_ref(p.velocity)
+        fconn = [c for c in system.connections if c.target == p.force]
+        if not fconn:
+            raise ConnectionError(f"power port {p.force}: no connection drives it", target=p.force)
+        fc = fconn[0]
+        vconn = [c for c in system.connections if c.source == p.velocity and c.target_unit == fc.source_unit]
+        if fa != va or not vconn:
+            raise ConnectionError(
+                f"power port {p.force} / {p.velocity}: needs {p.velocity} -> an input of {fc.source_unit} "
+                f"and {fc.source} -> {p.force} on the same unit",
+                source=p.velocity,
+                target=p.force,
+            )
+        vc = vconn[0]
+        a, b = idx[fa], idx[fc.source_unit]
+        w = PortWiring(a, self._in_slot[a][fvar], b, out_index[b][fc.source_var], out_index[a][vvar],
+                       self._in_slot[b][vc.target_var], fc.gain, fc.offset, vc.gain, vc.offset, p.sign)
+        k = len(self.ports)
+        self.ports.append(p)
+        self._wiring.append(w)
+        self._port_delta.append(0.0)
+        self._port_delta_b.append(0.0)
+        self._port_v2.append(0.0)
+        self._port_sig.append([0.0, 0.0])
+        self._port_step.append(0.0)
+        self._port_total.append(0.0)
+        self._unit_ports[a].append((w.force_slot, k, 0))
+        if self.correction is not None and self.correction.mode == "signal":
+            self._unit_ports[b].append((w.velocity_slot, k, 1))
+
+    # ---------------------------------------------------------------- the master's part
+    def bind_io(self) -> None:
+        """Compile each unit's getter/setter/stepper (after ``setup``: an FMU needs its instance)."""
+        self._getters = [_getter(u, names) for u, names in zip(self.units, self._out_names)]
+        self._setters = [_setter(u, names) if names else None for u, names in zip(self.units, self._in_names)]
+        self._ev_setters = [_setter(u, names) if names else None for u, names in zip(self.units, self._ev_names)]
+        self.fast_ok = all(m == 1 for m in self._sub)
+        self._steppers = [_stepper(u) for u in self.units]
+
+    def event_slot(self, u: int, variable: str) -> int:
+        """Slot of an event-written input of unit u (for :meth:`write_event`)."""
+        return self._ev_slot[u][variable]
+
+    def write_event(self, u: int, slot: int, value: Any) -> None:
+        """Write an event's value into unit u's event-written input ``slot`` (and the unit)."""
+        vals = self._ev_inputs[u]
+        vals[slot] = value
+        self._ev_setters[u](vals)
+
+    def start(self, h: float, passes: int = 3) -> None:
+        """Initial exchange at t0: outputs -> inputs -> outputs, ``passes`` times (outputs
+        with direct feedthrough then see their inputs' start values from the connections)."""
+        self._h = h
+        save = self._apply_correction
+        self._apply_correction = False
+        for _ in range(passes):
+            for u in range(self.n_units):
+                self._hist[u][:] = [self.read(u)]
+            for u in range(self.n_units):
+                if self._routes[u]:
+                    self._setters[u](self.compute_inputs(u))
+        for u in range(self.n_units):
+            self._hist[u][:] = [self.read(u)]
+        self._apply_correction = save
+
+    def row(self, t: float) -> list[Any]:
+        """The observers' row at time t (see :meth:`columns`)."""
+        r = [t]
+        for u in range(self.n_units):
+            r.extend(self._hist[u][0])
+        for vals in self._inputs:
+            r.extend(vals)
+        for vals in self._ev_inputs:
+            r.extend(vals)
+        for k in range(len(self.ports)):
+            r.append(self._port_step[k])
+            r.append(self._port_total[k])
+        return r
+
+    def columns(self) -> list[str]:
+        """time, read outputs, connected inputs, event-written inputs, port energies."""
+        cols = ["time"]
+        for name, outs in zip(self.unit_names, self._out_names):
+            cols.extend(f"{name}.{v}" for v in outs)
+        for name, ins in zip(self.unit_names, self._in_names):
+            cols.extend(f"{name}.{v}" for v in ins)
+        for name, ins in zip(self.unit_names, self._ev_names):
+            cols.extend(f"{name}.{v}" for v in ins)
+        for p in self.ports:
+            cols.append(f"energy[{p.name}].step_J")
+            cols.append(f"energy[{p.name}].total_J")
+        return cols
+
+    def compile_fast(self, seq: Sequence[int], sequential: bool):
+        """A generated function (t, h) doing one macro step as straight-line code.
+
+        seq: the units in stepping order; sequential: False for jacobi (every unit's
+        inputs from the samples at t_n and before), True for gauss-seidel (a unit
+        published earlier in seq is a fresh sample at t_n+1 for the later ones). Same
+        arithmetic as the general path (weights from ``mean_weights`` over the whole
+        step, feedthrough refresh at the end); only for a full history (n >= order),
+        one sub-step per unit (``fast_ok``); power ports are updated as in end_macro_step.
+        Binds the history lists.
+        """
+        ns: dict[str, Any] = {"_refresh": self.refresh_outputs, "_ports": self._update_ports,
+                              "_D": self._port_delta, "_DB": self._port_delta_b}
+        corr = {}  # (unit, slot) -> correction term, as compute_inputs adds it
+        if self._apply_correction:
+            for u in range(self.n_units):
+                for j, k, which in self._unit_ports[u]:
+                    corr[(u, j)] = f"_DB[{k}]" if which else f"_D[{k}]"
+        lines = ["def fast(t, h):"]
+        done: set[int] = set()
+        order = self.order
+        for u in range(self.n_units):
+            ns[f"H{u}"] = self._hist[u]
+            ns[f"V{u}"] = self._inputs[u]
+            ns[f"S{u}"] = self._setters[u]
+            ns[f"T{u}"] = self._steppers[u]
+            ns[f"G{u}"] = self._getters[u]
+
+        def publish(u: int) -> None:
+            lines.append(f"    H{u}.insert(0, G{u}())")
+            lines.append(f"    del H{u}[{self._keep}:]")
+
+        for u in seq:
+            for j, (src, i, g, o, real, ident) in enumerate(self._routes[u]):
+                fresh = sequential and src in done
+                if order == 0 or not real:
+                    x = f"H{src}[0][{i}]"
+                else:
+                    w = mean_weights(order + 1, fresh)
+                    x = " + ".join(f"{wq!r} * H{src}[{q}][{i}]" for q, wq in enumerate(w))
+                val = x if ident else f"{g!r} * ({x}) + {o!r}"
+                if (u, j) in corr:
+                    val = f"({val}) + {corr[(u, j)]}"
+                lines.append(f"    V{u}[{j}] = {val}")
+            if self._routes[u]:
+                lines.append(f"    S{u}(V{u})")
+            lines.append(f"    T{u}(t, h)")
+            if sequential:
+                publish(u)
+                done.add(u)
+        if not sequential:
+            for u in seq:
+                publish(u)
+        if self._refresh:
+            lines.append("    _refresh([" + ", ".join(f"H{u}[0]" for u in range(self.n_units)) + "])")
+            for u in self._refresh:
+                lines.append(f"    H{u}[0] = _R[{u}]")
+            ns["_R"] = self._refreshed
+        if self.ports:
+            lines.append("    _ports()")
+        exec(compile("\n".join(lines), "<cosim.core fast step>", "exec"), ns)  # noqa: S102 - generated from our own tables
+        return ns["fast"]
+
+    # ---------------------------------------------------------------- topology (algorithms)
+    def input_names(self, u: int) -> list[str]:
+        """Unit u's connected inputs, in slot order (a copy)."""
+        return list(self._in_names[u])
+
+    def output_names(self, u: int) -> list[str]:
+        """Unit u's read outputs, in slot order (a copy)."""
+        return list(self._out_names[u])
+
+    def routes(self, u: int) -> tuple[Route, ...]:
+        """Unit u's connected inputs as routes, in slot order."""
+        return self._routes[u]
+
+    def connected_outputs(self, u: int) -> list[int]:
+        """Slots of unit u's outputs that drive some input."""
+        return self._connected_outputs[u]
+
+    def substeps(self, u: int) -> int:
+        """Sub-steps unit u takes per macro step."""
+        return self._sub[u]
+
+    # ---------------------------------------------------------------- samples
+    def sample(self, u: int, k: int = 0) -> list[Any]:
+        """Unit u's outputs k samples back (k = 0: the newest published, at t_n); do not modify."""
+        return self._hist[u][k]
+
+    def n_samples(self, u: int) -> int:
+        """How many samples of unit u the history holds (1 .. order + 1, at least 2 kept)."""
+        return len(self._hist[u])
+
+    # ---------------------------------------------------------------- stepping (algorithms)
+    def compute_inputs(self, u: int, a: float = 0.0, b: float = 1.0) -> list[Any]:
+        """Set unit u's connected input slots from the sources' samples averaged over [a, b]
+        of the step (fractions) and return them (the core's list: copy before keeping)."""
+        vals = self._inputs[u]
+        hist, fresh, order = self._hist, self._fresh, self.order
+        for j, (s, i, g, o, real, ident) in enumerate(self._routes[u]):
+            hs = hist[s]
+            if order == 0 or not real:
+                x = hs[0][i]
+            else:
+                w = mean_weights(min(len(hs), order + 1), fresh[s], a, b)
+                x = 0.0
+                for q, wq in enumerate(w):
+                    x += wq * hs[q][i]
+            vals[j] = x if ident else g * x + o
+        self._add_correction(u, vals)
+        return vals
+
+    def inputs_from(self, u: int, outs: Sequence[Sequence[Any]], *, correction: bool = False) -> list[Any]:
+        """Unit u's inputs (a new list) with the connected slots at the sources' values in
+        ``outs`` (one output list per unit), plus the energy correction if asked."""
+        vals = list(self._inputs[u])
+        for j, (s, i, g, o, real, ident) in enumerate(self._routes[u]):
+            x = outs[s][i]
+            vals[j] = x if ident else g * x + o
+        if correction:
+            self._add_correction(u, vals)
+        return vals
+
+    def _add_correction(self, u: int, vals: list[Any]) -> None:
+        if self._apply_correction:
+            for j, k, which in self._unit_ports[u]:
+                vals[j] += self._port_delta_b[k] if which else self._port_delta[k]
+
+    def set_inputs(self, u: int, values: Sequence[Any]) -> None:
+        """Write ``values`` (slot order) to unit u's connected inputs and record them as used."""
+        self._inputs[u][:] = values
+        setter = self._setters[u]
+        if setter is not None:
+            setter(values)
+
+    def record_inputs(self, u: int, values: Sequence[Any]) -> None:
+        """Record ``values`` as the inputs unit u applied over the step (observers, ports) without
+        writing them to the unit (e.g. the mean of an input law)."""
+        self._inputs[u][:] = values
+
+    def step(self, u: int, t: float, h: float) -> None:
+        """Step unit u over [t, t + h] on the inputs it holds."""
+        self._steppers[u](t, h)
+
+    def advance(self, u: int, t: float, h: float) -> None:
+        """Set unit u's inputs from the extrapolated samples and step it over [t, t + h]
+        (in its sub-steps, inputs re-extrapolated per sub-step)."""
+        m = self._sub[u]
+        step = self._steppers[u]
+        setter = self._setters[u]
+        if m == 1:
+            if setter is not None:
+                setter(self.compute_inputs(u))
+            step(t, h)
+            return
+        hs = h / m
+        if setter is not None and self.order == 1:
+            # linear: the mean over a sub-step is the line's value at its middle; two
+            # evaluations per macro step instead of one per sub-step (Booleans, integers
+            # and uncorrected slots are not interpolated)
+            p1 = list(self.compute_inputs(u, 0.0, 0.5))
+            p3 = self.compute_inputs(u, 0.5, 1.0)
+            vals = list(p3)
+            real = self._real_slots[u]
+            slope = [2.0 * (p3[j] - p1[j]) for j in real]
+            for k in range(m):
+                w = (k + 0.5) / m - 0.25
+                for j, d in zip(real, slope):
+                    vals[j] = p1[j] + w * d
+                setter(vals)
+                step(t + k * hs, hs)
+            self._inputs[u][:] = vals
+            return
+        for k in range(m):
+            if setter is not None and (k == 0 or self.order > 0):
+                setter(self.compute_inputs(u, k / m, (k + 1) / m))
+            step(t + k * hs, hs)
+
+    @contextmanager
+    def _assumed(self, source: int, y: list[Any]):
+        saved = list(self._hist[source])
+        self.publish(source, y)
+        try:
+            yield
+        finally:
+            self._hist[source][:] = saved
+            self._fresh[source] = False
+
+    def advance_assuming(self, u: int, t: float, h: float, source: int, y: list[Any]) -> None:
+        """:meth:`advance` unit u with unit ``source``'s sample at t + h taken as ``y`` (fresh);
+        the history is left as it was."""
+        with self._assumed(source, y):
+            self.advance(u, t, h)
+
+    def read(self, u: int) -> list[Any]:
+        """Unit u's read outputs now (a new list, slot order)."""
+        return self._getters[u]()
+
+    def publish(self, u: int, y: list[Any]) -> None:
+        """Make y the sample of unit u at t_n+1 (fresh for the rest of this macro step)."""
+        hs = self._hist[u]
+        hs.insert(0, y)
+        del hs[self._keep :]
+        self._fresh[u] = True
+
+    def push_iterate(self, u: int, y: list[Any]) -> None:
+        """Replace unit u's sample at t_n+1 by a new iterate."""
+        self._hist[u][0] = y
+
+    def save_state(self, u: int) -> object:
+        """Unit u's state token (the unit must roll back)."""
+        return self.units[u].save_state()
+
+    def restore_state(self, u: int, token: object) -> None:
+        """Return unit u to a saved state."""
+        self.units[u].restore_state(token)
+
+    def free_state(self, u: int, token: object) -> None:
+        """Release a state token of unit u (if the unit frees tokens)."""
+        free = getattr(self.units[u], "free_state", None)
+        if free is not None:
+            free(token)
+
+    def refresh_outputs(self, outs: list[list[Any]]) -> None:
+        """Re-read the feedthrough units' outputs with their inputs at the values the
+        sources have in ``outs`` (outputs at t_n+1, one list per unit; updated in place)."""
+        for u in self._refresh:
+            self._setters[u](self.inputs_from(u, outs))
+            outs[u] = self._refreshed[u] = self.read(u)
+
+    def end_macro_step(self) -> None:
+        """Close the macro step: feedthrough refresh, fresh flags, power ports."""
+        fresh = self._fresh
+        if self._refresh:
+            self.refresh_outputs([hs[0] for hs in self._hist])
+            for u in self._refresh:
+                self._hist[u][0] = self._refreshed[u]
+        for u in range(self.n_units):
+            fresh[u] = False
+        if self.ports:
+            self._update_ports()
+
+    def _update_ports(self) -> None:
+        h = self._h
+        hist, inputs = self._hist, self._inputs
+        corr = self.correction
+        apply = self._apply_correction
+        for k, (a, ja, b, ib, ia, jb, gf, of, gv, ov, sign) in enumerate(self._wiring):
+            ha, hb = hist[a], hist[b]
+            v_new, v_old = ha[0][ia], ha[1][ia]
+            f_new = gf * hb[0][ib] + of
+            f_old = gf * hb[1][ib] + of
+            f_used = inputs[a][ja]
+            v_used = (inputs[b][jb] - ov) / gv
+            r = sign * h * (f_used * 0.5 * (v_old + v_new) - v_used * 0.5 * (f_old + f_new))
+            self._port_step[k] = r
+            total = self._port_total[k] + r
+            self._port_total[k] = total
+            if not apply:
+                continue
+            if corr.mode == "power":
+                ms = self._port_v2[k] = self._port_v2[k] + corr.smoothing * (v_new * v_new - self._port_v2[k])
+                vf2 = max(corr.velocity_floor_m_per_s ** 2, corr.relative_floor ** 2 * ms)
+                self._port_delta[k] = -corr.gain * sign * total * v_new / (h * (v_new * v_new + vf2))
+            else:
+                # signal mode: the impulse and displacement the held inputs missed
+                df = self._port_sig[k][0] + h * (0.5 * (f_old + f_new) - f_used)
+                dv = self._port_sig[k][1] + h * (0.5 * (v_old + v_new) - v_used)
+                self._port_sig[k] = [df, dv]
+                self._port_delta[k] = corr.gain * df / h
+                self._port_delta_b[k] = corr.gain * dv / h * gv
+
+
+def _start(v: VariableInfo) -> Any:
+    if v.start is not None:
+        return v.start
+    return {"Real": 0.0, "Integer": 0, "Boolean": False}.get(v.type, 0.0)
+
+
+def _getter(unit: Unit, names: list[str]):
+    make = getattr(unit, "make_getter", None)
+    if make is not None:
+        return make(names)
+    get = unit.get
+    return lambda: get(names)
+
+
+def _stepper(unit: Unit):
+    make = getattr(unit, "make_stepper", None)
+    return make() if make is not None else unit.step
+
+
+def _setter(unit: Unit, names: list[str]):
+    make = getattr(unit, "make_setter", None)
+    if make is not None:
+        return make(names)
+    set_ = unit.set
+    return lambda values: set_(dict(zip(names, values)))
