@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "cosim.commands.fmu",
     "cosim.commands.diagnose",
     "cosim.commands.run",
+    "cosim.commands.check",
     "cosim.commands.steps",
     "cosim.commands.schema",
     "cosim.commands.sweep",

@@ -35,7 +35,8 @@ from typing import Any
 
 from cosim.algorithms.correction import EnergyCorrection
 from cosim.algorithms.extrapolation import extrapolation_order
-from cosim.algorithms.stepping import Algorithm, make_algorithm
+from cosim.algorithms.registry import make_algorithm
+from cosim.algorithms.stepping import Algorithm
 from cosim.connections import Connection, closest, validate_connections
 from cosim.core import Core
 from cosim.errors import BadInput, CosimError, RunFailed, UnitError

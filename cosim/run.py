@@ -1,19 +1,19 @@
 """One co-simulation run from a Scenario: build units, connections, master, observers; write outputs.
 
 ``run_scenario(scenario, out_dir)`` is the one entry point (the CLI's `cosim run`, the
-step-size study and sweeps use it). It
+step-size study, sweeps and :func:`cosim.simulate` use it). It
 
-1. checks the scenario's FMU (exists, is an FMI 2.0/3.0 co-simulation FMU; ``builtin`` is
-   built on demand into the cache, see :func:`builtin_fmu_path`) and, once the units are
-   built, every reference into their variables, reporting all problems with their YAML
-   lines (ScenarioError, exit 2);
+1. builds every unit the scenario names and checks every reference into their
+   variables (cosim.scenario.assemble: FMU files, mappings, parameters, capabilities,
+   connections, events, held inputs, every input accounted for, recorded outputs),
+   reporting all problems at once with their YAML lines (ScenarioError, exit 2);
 2. runs the master with observers: a streaming recorder (``timeseries.parquet``, pandas
-   opens it; a crash keeps what was streamed), the paper's EF and crest factors, the
-   suspension breakdowns, the interface energy residual, a divergence watch and a
-   progress bar;
+   opens it; a crash keeps what was streamed), the paper's EF and crest factors (of the
+   chassis), the suspension breakdowns (every unit's ``cylinder[i].end_stop``), the
+   interface energy residual, a divergence watch and a progress bar;
 3. writes ``summary.json`` and PNG plots into out_dir (also after a failure: partial
-   results are kept) and returns a :class:`RunSummary` (status ``ok`` / ``diverged`` /
-   ``failed`` / ``interrupted``).
+   results are kept; an internal error's traceback goes to ``run.log`` there) and returns
+   a :class:`RunSummary` (status ``ok`` / ``diverged`` / ``failed`` / ``interrupted``).
 
 Units: SI throughout; time in s; the summary's accelerations in m/s2 and rad/s2.
 Signs: those of docs/architecture.md (compression positive at the cylinders).
@@ -30,24 +30,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import BadInput, CosimError, Problem, RunFailed, ScenarioError, UnitError
-from cosim.scenario import (
-    GaussSeidelSpec,
-    IterativeSpec,
-    LinearImplicitSpec,
-    Scenario,
-    _fmt_loc,
-    check_scenario,
-    expand_connections,
-    expand_outputs,
-    split_endpoint,
-)
+from cosim.errors import BadInput, CosimError, Problem, UnitError
+from cosim.scenario import Scenario, assemble
+from cosim.units.fmu_spec import builtin_fmu_path
 
 __all__ = [
     "RunSummary",
     "run_scenario",
     "builtin_fmu_path",
     "build_units",
+    "LOG_FILE",
     "choose_out_dir",
     "DivergenceWatch",
     "breakdown_episodes",
@@ -60,6 +52,7 @@ __all__ = [
 
 TIMESERIES_FILE = "timeseries.parquet"
 SUMMARY_FILE = "summary.json"
+LOG_FILE = "run.log"
 # A run whose hull exceeds these has left physics (100 g; a hull pitched past ~57 deg
 # has overturned): it is reported as diverged, not as a result.
 MAX_ABS_BOUNCE_ACC_M_PER_S2 = 1000.0
@@ -129,81 +122,11 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
-# ---------------------------------------------------------------- FMU file
-def builtin_fmu_path() -> Path:
-    """The project's hydropneumatic FMU, built on demand into the cache.
-
-    Cache: $COSIM_CACHE_DIR or ~/.cache/hydrocosim, one folder per source digest, so a
-    changed physics source builds a new FMU. A file lock keeps parallel runs (sweeps) from
-    building the same FMU twice.
-    """
-    from fmus.build import FMU_NAME, build_fmu, source_digest
-
-    root = Path(os.environ.get("COSIM_CACHE_DIR") or Path.home() / ".cache" / "hydrocosim")
-    folder = root / "fmu" / source_digest()[:16]
-    dest = folder / f"{FMU_NAME}.fmu"
-    if dest.exists():
-        return dest
-    folder.mkdir(parents=True, exist_ok=True)
-    import fcntl
-
-    with open(folder / ".lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            if not dest.exists():
-                built = build_fmu(folder, force=False)
-                if built != dest:
-                    os.replace(built, dest)
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
-    return dest
-
-
 # ---------------------------------------------------------------- units
-def build_units(scenario: Scenario, fmu_path: Path) -> dict[str, Any]:
-    """The scenario's two units: 'hydraulics' (FMU on fmpy) and 'chassis' (PyBullet).
-
-    Parameters are applied as start values; the chassis gets the scenario's road, track
-    and speed (km/h -> m/s).
-    """
-    from cosim.units.fmu import FMUUnit
-    from cosim.fmi.vendor import hydraulics_variables
-
-    # the FMU's references (through its mapping, if any) are checked with YAML lines before it is loaded
-    check_scenario(scenario, {"hydraulics": hydraulics_variables(scenario, fmu_path)})
-    try:
-        from cosim.units.chassis import ChassisUnit
-    except ImportError as exc:
-        raise RunFailed(f"the PyBullet chassis unit (cosim.units.chassis) is not available: {exc}") from None
-
-    hyd_spec = scenario.units.hydraulics
-    ch_spec = scenario.units.chassis
-    params = ch_spec.parameters.model_copy(update={"speed_m_per_s": scenario.speed_kmh / 3.6})
-    units: dict[str, Any] = {}
-    start = dict(hyd_spec.parameters)
-    # The master's first exchange reads the FMU's outputs before it sets their inputs:
-    # start the FMU's cylinder displacements where the chassis starts (every wheel at
-    # static_compression_m on flat ground) so the first force is not that of x = 0.
-    for s, t, g, o, _ in expand_connections(scenario):
-        unit, var = split_endpoint(t)
-        if unit == "hydraulics" and s == f"chassis.{var}" and var.endswith(".displacement") \
-                and var.startswith("cylinder[") and var not in start:
-            start[var] = g * params.static_compression_m + o
-    try:
-        if hyd_spec.mapping:
-            from cosim.units.mapped import MappedFMUUnit
-
-            units["hydraulics"] = MappedFMUUnit(fmu_path, mapping=hyd_spec.mapping, name="hydraulics", parameters=start)
-        else:
-            units["hydraulics"] = FMUUnit(fmu_path, name="hydraulics", parameters=start)
-        units["chassis"] = ChassisUnit(name="chassis", params=params, road=scenario.road.to_chassis_road(),
-                                       track=ch_spec.track)
-    except BaseException:
-        for u in units.values():
-            with contextlib.suppress(Exception):
-                u.terminate()
-        raise
-    return units
+def build_units(scenario: Scenario) -> dict[str, Any]:
+    """Every unit the scenario names, built (not yet set up), by name, in the scenario's
+    order; ScenarioError (exit 2) with every problem of every unit and reference."""
+    return assemble(scenario).units
 
 
 # ---------------------------------------------------------------- observers
@@ -316,58 +239,6 @@ class _Progress:
 
 
 # ---------------------------------------------------------------- the run
-def _references(scenario: Scenario, units: Mapping[str, Any]) -> None:
-    variables = {name: dict(u.variables()) for name, u in units.items()}
-    check_scenario(scenario, variables)
-
-
-def _algorithm(scenario: Scenario) -> Any:
-    from cosim.algorithms.linear_implicit import LinearImplicit
-    from cosim.algorithms.stepping import GaussSeidel, Iterative
-
-    a = scenario.master.algorithm
-    if isinstance(a, GaussSeidelSpec):
-        return GaussSeidel(order=list(a.order))
-    if isinstance(a, IterativeSpec):
-        return Iterative(rel_tol=a.rel_tol, abs_tol=a.abs_tol, max_iterations=a.max_iterations,
-                         relaxation=a.relaxation)
-    if isinstance(a, LinearImplicitSpec):
-        return LinearImplicit(receiver=a.receiver, jacobian=a.jacobian, perturbation=a.perturbation,
-                              refresh_every=a.refresh_every, max_refinements=a.max_refinements,
-                              refine_rel_tol=a.refine_rel_tol, refine_abs_tol=a.refine_abs_tol_n)
-    return "jacobi"
-
-
-def _substeps(scenario: Scenario) -> dict[str, int]:
-    h = scenario.master.macro_step_s
-    out = {}
-    step = scenario.units.hydraulics.step_s
-    if step is not None and step < h:
-        # the internal step never exceeds the one asked for
-        out["hydraulics"] = max(1, math.ceil(h / step - 1e-9))
-    return out
-
-
-def _fmu_path(scenario: Scenario) -> Path:
-    spec = scenario.units.hydraulics
-    loc = ("units", "hydraulics", "path")
-    if spec.path == "builtin":
-        from fmus.build import FMUBuildError
-
-        try:
-            return builtin_fmu_path()
-        except (CosimError, FMUBuildError) as exc:
-            raise ScenarioError(scenario.source.path, [Problem(_fmt_loc(loc), f"building the builtin FMU failed: {exc}",
-                                                               scenario.source.line(loc))]) from None
-    path = Path(spec.path)
-    from cosim.fmi.description import fmu_problem
-
-    why = fmu_problem(path)
-    if why:
-        raise ScenarioError(scenario.source.path, [Problem(_fmt_loc(loc), why, scenario.source.line(loc))])
-    return path
-
-
 def run_scenario(
     scenario: Scenario,
     out_dir: Path | str | None,
@@ -381,43 +252,37 @@ def run_scenario(
     """Run one scenario; write timeseries.parquet, summary.json and plots into out_dir.
 
     scenario: a validated Scenario; out_dir: folder for the outputs (created; None writes
-    nothing). units: prebuilt units by name (tests, custom units) instead of building
-    them from the scenario; progress: show a tqdm bar; plots: write the PNGs;
-    keep_series: column names ('time', 'unit.variable') to keep in memory
+    nothing). units: prebuilt units by name (tests, custom Python units) used instead of
+    building those entries (the caller owns them); progress: show a tqdm bar; plots:
+    write the PNGs; keep_series: column names ('time', 'unit.variable') to keep in memory
     (RunSummary.series, a dict of lists); observers: extra read-only observers.
     Raises ScenarioError/BadInput for bad input (before the run starts); a run that
     starts and fails returns a summary with status != 'ok' (see RunSummary.message).
     """
-    from cosim.connections import Connection
-    from cosim.master import Event, Master, System
     from cosim.algorithms.correction import EnergyCorrection, find_power_ports
-    from cosim.observers import Breakdowns, InterfaceEnergy, MemoryRecorder, Recorder, RideMetrics
+    from cosim.master import Master, System
+    from cosim.observers import Breakdowns, InterfaceEnergy, MemoryRecorder, PortSignCheck, Recorder, RideMetrics
 
     out = Path(out_dir) if out_dir is not None else None
     built = units is None
     if built:
-        fmu_path = _fmu_path(scenario)
-        from cosim.fmi.vendor import apply_capabilities
-
-        scenario = apply_capabilities(scenario, fmu_path)  # rollback for iterative; a fixed-step FMU's step
-        units = build_units(scenario, fmu_path)
+        units = build_units(scenario)
+    asm = None
     try:
-        _references(scenario, units)
-        conns = [Connection(s, t, g, o) for s, t, g, o, _ in expand_connections(scenario)]
-        system = System(units=[units["hydraulics"], units["chassis"]], connections=conns)
-        events = []
-        for ev in sorted(scenario.events, key=lambda e: e.time_s):
-            for name, value in ev.writes().items():
-                u, var = split_endpoint(name)
-                events.append(Event(time_s=ev.time_s, unit=u, variable=var, value=value))
-        variables = {n: dict(u.variables()) for n, u in units.items()}
-        recorded = ["time"] + expand_outputs(scenario, variables)
+        asm = assemble(scenario, units)  # builds the units not given (released below)
+        res = asm.resolved
+        system = System(units=list(asm.units.values()), connections=asm.connections())
+        variables = system.variables
+        recorded = ["time"] + res.recorded
         w0, w1 = scenario.outputs.ride_window_s
-        ride = RideMetrics(unit="chassis", t_start_s=w0, t_end_s=w1)
-        breaks = Breakdowns(unit="hydraulics") if "cylinder[1].end_stop" in variables["hydraulics"] else None
+        ride = RideMetrics(unit=res.chassis, t_start_s=w0, t_end_s=w1) if res.chassis else None
+        stops = _end_stop_columns(variables)
+        breaks = Breakdowns(columns=stops) if stops else None
         energy = InterfaceEnergy()
-        watch = DivergenceWatch(unit="chassis")
-        obs: list[Any] = [watch, ride, energy] + ([breaks] if breaks else [])
+        watch = DivergenceWatch(unit=res.chassis)
+        signs = PortSignCheck.for_units(scenario, asm.units)
+        obs: list[Any] = [watch] + ([ride] if ride else []) + [energy] + ([breaks] if breaks else []) \
+            + ([signs] if signs else [])
         mem = MemoryRecorder(columns=list(keep_series)) if keep_series else None
         if mem is not None:
             obs.append(mem)
@@ -432,33 +297,48 @@ def run_scenario(
         m = scenario.master
         ports = find_power_ports(system.connections, system.variables, sign=_SUSPENSION_PORT_SIGN)
         if m.energy_correction and not ports:
+            from cosim.errors import ScenarioError
+            from cosim.scenario import format_location
+
             loc = ("master", "energy_correction")
             raise ScenarioError(scenario.source.path, [Problem(
-                _fmt_loc(loc), "no force/velocity port among the connections (a force in N into a unit paired "
+                format_location(loc), "no force/velocity port among the connections (a force in N into a unit paired "
                 "with a velocity in m/s out of it, same cylinder/tension prefix); the correction needs one",
                 scenario.source.line(loc))])
         # with the correction off the same bookkeeping still measures the energy residual
         correction = EnergyCorrection(ports=ports, sign=_SUSPENSION_PORT_SIGN, apply=m.energy_correction) \
             if ports else None
-        master = Master(system, macro_step=m.macro_step_s, algorithm=_algorithm(scenario),
+        master = Master(system, macro_step=m.macro_step_s, algorithm=m.algorithm.build(scenario.stepping_order()),
                         start_time=m.start_time_s, extrapolation=m.extrapolation, correction=correction,
-                        observers=obs, events=events, substeps=_substeps(scenario), feedthrough=m.feedthrough)
+                        observers=obs, events=asm.events(), substeps=asm.substeps, feedthrough=m.feedthrough)
         result = master.run(t_end=m.end_time_s)
     finally:
+        if asm is not None:
+            asm.terminate()
         if built:
             for u in units.values():
                 with contextlib.suppress(Exception):
                     u.terminate()
     status = {"completed": "ok", "interrupted": "interrupted"}.get(result.status, "failed")
+    message = result.message
     if watch.tripped:
         status = "diverged"
-    ridesum = ride.summary()
+        hint = signs.hint() if signs else ""
+        if hint:
+            message = f"{message}; {hint}"
+    if out is not None and result.error is not None and result.status == "failed":
+        log = _write_log(out, result)
+        if log is not None and not isinstance(result.error, CosimError):
+            message = f"internal error: {message} (traceback in {log})"
+    ridesum = ride.summary() if ride else {k: math.nan for k in ("EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA",
+                                                                  "peak_bounce_acc")} | {"window_s": [None, None]}
     en = energy.summary()
     sim = result.end_time_s - result.start_time_s
+    chassis_spec = next((u.spec for u in scenario.unit_instances() if u.name == res.chassis), None)
     summary = RunSummary(
         scenario=scenario.display_name,
         status=status,
-        message=result.message,
+        message=message,
         stop_reason=result.status,
         EF=ridesum["EF"], CF_BA=ridesum["CF_BA"], CF_BD=ridesum["CF_BD"], CF_AA=ridesum["CF_AA"],
         CF_PA=ridesum["CF_PA"], peak_bounce_acc=ridesum["peak_bounce_acc"],
@@ -467,8 +347,8 @@ def run_scenario(
         simulated_time_s=sim,
         wall_time_s=result.wall_time_s,
         real_time_factor=sim / result.wall_time_s if result.wall_time_s > 0 else math.nan,
-        track=scenario.units.chassis.track,
-        master={**m.model_dump(mode="json"), "algorithm_state": result.algorithm, "substeps": _substeps(scenario)},
+        track=getattr(chassis_spec, "track", ""),
+        master={**m.model_dump(mode="json"), "algorithm_state": result.algorithm, "substeps": dict(asm.substeps)},
         steps=result.steps,
         energy=en,
         energy_residual_J=sum(abs(p["total_J"]) for p in en.values()) if en else math.nan,
@@ -479,6 +359,8 @@ def run_scenario(
         summary.series = {c: mem.column(c) for c in mem.columns}
     if out is not None:
         summary.files["timeseries"] = TIMESERIES_FILE
+        if (out / LOG_FILE).exists():
+            summary.files["log"] = LOG_FILE
         if plots and recorder is not None and recorder.rows_written > 1:
             try:
                 from cosim.plots import plot_run
@@ -490,6 +372,33 @@ def run_scenario(
         (out / "scenario.json").write_text(
             json.dumps(_jsonable(scenario.model_dump(mode="json", by_alias=True)), indent=2) + "\n", encoding="utf-8")
     return summary
+
+
+def _end_stop_columns(variables: Mapping[str, Mapping[str, Any]]) -> dict[int, str]:
+    """Cylinder number -> the 'unit.cylinder[i].end_stop' output watched for breakdowns (first unit having it)."""
+    out: dict[int, str] = {}
+    for u, vs in variables.items():
+        for i in range(1, 7):
+            v = vs.get(f"cylinder[{i}].end_stop")
+            if v is not None and v.causality == "output" and i not in out:
+                out[i] = f"{u}.cylinder[{i}].end_stop"
+    return dict(sorted(out.items()))
+
+
+def _write_log(out: Path, result: Any) -> Path | None:
+    """The failure's full traceback into out/run.log (the one-line message stays for the user)."""
+    import traceback
+
+    err = result.error
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        text = "".join(traceback.format_exception(type(err), err, err.__traceback__))
+        path = out / LOG_FILE
+        path.write_text(f"run {result.status} at t = {result.end_time_s:.9g} s after {result.steps} steps: "
+                        f"{result.message}\n\n{text}", encoding="utf-8")
+        return path
+    except OSError:
+        return None
 
 
 def breakdown_episodes(events: Sequence[Mapping[str, Any]], *, gap_s: float = EPISODE_GAP_S) -> list[dict[str, Any]]:

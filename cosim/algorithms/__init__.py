@@ -1,19 +1,35 @@
-"""Stepping algorithms (jacobi, gauss-seidel, iterative, linear-implicit), input extrapolation
-and the energy correction."""
+"""Stepping algorithms (jacobi, gauss-seidel, iterative, linear-implicit: cosim.algorithms.registry),
+input extrapolation and the energy correction."""
 from cosim.algorithms.correction import EnergyCorrection, PowerPort, find_power_ports
 from cosim.algorithms.extrapolation import EXTRAPOLATIONS, extrapolation_order, mean_weights
-from cosim.algorithms.stepping import ALGORITHMS, Algorithm, GaussSeidel, Iterative, Jacobi, make_algorithm
-from cosim.algorithms.linear_implicit import LinearImplicit
+from cosim.algorithms.linear_implicit import LinearImplicit, LinearImplicitSpec
+from cosim.algorithms.registry import ALGORITHM_NAMES, ALGORITHMS, make_algorithm
+from cosim.algorithms.stepping import (
+    Algorithm,
+    AlgorithmSpec,
+    GaussSeidel,
+    GaussSeidelSpec,
+    Iterative,
+    IterativeSpec,
+    Jacobi,
+    JacobiSpec,
+)
 
 __all__ = [
     "ALGORITHMS",
+    "ALGORITHM_NAMES",
     "Algorithm",
+    "AlgorithmSpec",
     "EXTRAPOLATIONS",
     "EnergyCorrection",
     "GaussSeidel",
+    "GaussSeidelSpec",
     "Iterative",
+    "IterativeSpec",
     "Jacobi",
+    "JacobiSpec",
     "LinearImplicit",
+    "LinearImplicitSpec",
     "PowerPort",
     "extrapolation_order",
     "find_power_ports",

@@ -41,9 +41,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
-from cosim.algorithms.stepping import Algorithm
+from pydantic import Field
+
+from cosim.algorithms.stepping import Algorithm, AlgorithmSpec
 from cosim.errors import BadInput, CapabilityError
 from cosim.units.base import InputLaw
 
@@ -51,7 +53,7 @@ if TYPE_CHECKING:
     from cosim.core import Core
     from cosim.master import System
 
-__all__ = ["LinearImplicit"]
+__all__ = ["LinearImplicit", "LinearImplicitSpec"]
 
 
 def _port(name: str) -> str:
@@ -370,3 +372,40 @@ class LinearImplicit(Algorithm):
                 "max_refinements": self.max_refinements, "refine_rel_tol": self.refine_rel_tol,
                 "refine_abs_tol": self.refine_abs_tol, "probes_total": self.probes_total,
                 "refinements": self.refinements}
+
+
+class LinearImplicitSpec(AlgorithmSpec):
+    """The chassis steps under the hydraulics' linearised force response (interface Jacobian
+    by finite differences of a rolled-back FMU step), then the hydraulics step on its new
+    outputs (defaults: LinearImplicit's)."""
+
+    type: Literal["linear-implicit"] = "linear-implicit"
+    receiver: str | None = Field(None, description="the unit that takes the forces as a law; default: the one unit "
+                                 "that accepts input laws (the PyBullet chassis)")
+    jacobian: Literal["ports", "full"] = Field(
+        LinearImplicit.jacobian, description="ports: each cylinder's force on its own displacement and velocity (2 "
+        "probes per step); full: every cross term (one probe per input; the chassis accepts same-port terms only)")
+    perturbation: float = Field(LinearImplicit.perturbation, gt=0, le=1e-2,
+                                description="probe size relative to max(|y|, 1) in SI")
+    refresh_every: int = Field(LinearImplicit.refresh_every, ge=1, description="macro steps between Jacobian estimates")
+    max_refinements: int = Field(LinearImplicit.max_refinements, ge=0, le=10, description="times a macro step may be "
+                                 "halved (all units rolled back) while the law misses the FMU's force (e.g. an end "
+                                 "stop reached within the step); 0 = never")
+    refine_rel_tol: float = Field(LinearImplicit.refine_rel_tol, ge=0, description="refine when the law's force at "
+                                  "the step's end, or its mean over the step, misses the FMU's by more than "
+                                  "refine_rel_tol * |force| + refine_abs_tol_n")
+    refine_abs_tol_n: float = Field(LinearImplicit.refine_abs_tol, ge=0,
+                                    description="absolute part of the refinement test (N)")
+
+    def unit_problems(self, units: Sequence[str]) -> list[tuple[tuple[str, ...], str]]:
+        if self.receiver is not None and self.receiver not in units:
+            return [(("receiver",), f"unknown unit {self.receiver!r}; units: {', '.join(units)}")]
+        return []
+
+    def build(self, unit_order: Sequence[str]) -> Algorithm:
+        return LinearImplicit(receiver=self.receiver, jacobian=self.jacobian, perturbation=self.perturbation,
+                              refresh_every=self.refresh_every, max_refinements=self.max_refinements,
+                              refine_rel_tol=self.refine_rel_tol, refine_abs_tol=self.refine_abs_tol_n)
+
+
+LinearImplicit.spec = LinearImplicitSpec

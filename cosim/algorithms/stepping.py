@@ -20,22 +20,82 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar, Literal
+
+from pydantic import Field
 
 from cosim.errors import BadInput, CapabilityError
+from cosim.spec import SpecModel
 
 if TYPE_CHECKING:
     from cosim.core import Core
     from cosim.master import System
 
-__all__ = ["Algorithm", "Jacobi", "GaussSeidel", "Iterative", "make_algorithm", "ALGORITHMS"]
+__all__ = ["Algorithm", "AlgorithmSpec", "Jacobi", "GaussSeidel", "Iterative", "JacobiSpec", "GaussSeidelSpec",
+           "IterativeSpec"]
+
+
+class AlgorithmSpec(SpecModel):
+    """Base of an algorithm's YAML spec (``master.algorithm``); ``type`` is its name."""
+
+    type: str
+
+    def unit_problems(self, units: Sequence[str]) -> list[tuple[tuple[str, ...], str]]:
+        """Problems with the unit names this spec refers to: (field path under the spec, message)."""
+        return []
+
+    def build(self, unit_order: Sequence[str]) -> "Algorithm":  # pragma: no cover - each spec builds its own
+        """The algorithm; unit_order: the scenario's preferred stepping order (units that lead first)."""
+        raise NotImplementedError
+
+
+class JacobiSpec(AlgorithmSpec):
+    """All units step in parallel on the inputs of the previous exchange."""
+
+    type: Literal["jacobi"] = "jacobi"
+
+    def build(self, unit_order: Sequence[str]) -> "Algorithm":
+        return Jacobi()
+
+
+class GaussSeidelSpec(AlgorithmSpec):
+    """Units step one after another; later units see the earlier ones' new outputs."""
+
+    type: Literal["gauss-seidel"] = "gauss-seidel"
+    order: list[str] | None = Field(None, description="unit names in stepping order, each once; default: the "
+                                    "chassis (units whose kinematics drive the others) first, then the rest in "
+                                    "the file's order")
+
+    def unit_problems(self, units: Sequence[str]) -> list[tuple[tuple[str, ...], str]]:
+        if self.order is not None and sorted(self.order) != sorted(units):
+            return [(("order",), f"order must name each unit once: {', '.join(units)} (got {self.order})")]
+        return []
+
+    def build(self, unit_order: Sequence[str]) -> "Algorithm":
+        return GaussSeidel(order=list(self.order or unit_order))
+
+
+class IterativeSpec(AlgorithmSpec):
+    """Fixed-point iteration on each macro step with rollback of every unit."""
+
+    type: Literal["iterative"] = "iterative"
+    rel_tol: float = Field(1e-6, ge=0, description="convergence: successive iterates of every exchanged output "
+                           "agree within abs_tol + rel_tol * |y|")
+    abs_tol: float = Field(1e-9, ge=0, description="absolute part of the convergence test, in the outputs' SI units")
+    max_iterations: int = Field(10, ge=2, description="cap on steps of each unit per macro step")
+    relaxation: float = Field(1.0, gt=0, le=1, description="under-relaxation factor of the input update")
+
+    def build(self, unit_order: Sequence[str]) -> "Algorithm":
+        return Iterative(rel_tol=self.rel_tol, abs_tol=self.abs_tol, max_iterations=self.max_iterations,
+                         relaxation=self.relaxation)
 
 
 class Algorithm:
-    """Base of the stepping algorithms."""
+    """Base of the stepping algorithms; ``spec``: the YAML spec class that builds it."""
 
     name = "base"
     requires_rollback = False
+    spec: ClassVar[type[AlgorithmSpec]]
 
     def check_capabilities(self, system: "System") -> None:
         """Raise CapabilityError if a unit cannot do what this algorithm asks of it."""
@@ -71,6 +131,7 @@ class Jacobi(Algorithm):
     """All units step in parallel from extrapolated inputs."""
 
     name = "jacobi"
+    spec: ClassVar[type[AlgorithmSpec]] = JacobiSpec
 
     def compile(self, core: "Core"):
         return core.compile_fast(range(core.n_units), False)
@@ -92,6 +153,7 @@ class GaussSeidel(Algorithm):
 
     order: Sequence[str] | None = None
     name = "gauss-seidel"
+    spec: ClassVar[type[AlgorithmSpec]] = GaussSeidelSpec
     _seq: list[int] = field(default_factory=list, repr=False)
 
     def bind(self, core: "Core") -> None:
@@ -136,6 +198,7 @@ class Iterative(Algorithm):
     max_iterations: int = 10
     relaxation: float = 1.0
     name = "iterative"
+    spec: ClassVar[type[AlgorithmSpec]] = IterativeSpec
     requires_rollback = True
     iterations_total: int = field(default=0, repr=False)
     iterations_max: int = field(default=0, repr=False)
@@ -217,22 +280,3 @@ class Iterative(Algorithm):
             "iterations_max": self.iterations_max,
             "not_converged_steps": self.not_converged_steps,
         }
-
-
-ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "iterative": Iterative}
-
-
-def make_algorithm(spec: str | Algorithm) -> Algorithm:
-    """An algorithm from its name (``jacobi``, ``gauss-seidel``, ``iterative``,
-    ``linear-implicit``) or instance."""
-    if isinstance(spec, Algorithm):
-        return spec
-    if spec == "linear-implicit":
-        from cosim.algorithms.linear_implicit import LinearImplicit
-
-        return LinearImplicit()
-    try:
-        return ALGORITHMS[spec]()
-    except KeyError:
-        raise BadInput(f"algorithm {spec!r} is not one of {', '.join([*ALGORITHMS, 'linear-implicit'])}",
-                       field="algorithm") from None

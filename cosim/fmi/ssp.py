@@ -1,28 +1,32 @@
-"""Export a scenario's system structure as SSP 1.0 (SystemStructure.ssd + the FMUs), for other masters.
+"""Export a scenario's system as SSP 1.0 (SystemStructure.ssd + the FMUs), for other masters.
 
-:func:`export_ssp` writes one ``.ssp`` archive:
+:func:`export_ssp` writes one ``.ssp`` archive with one component per unit:
 
-* ``resources/hydraulics.fmu``: the scenario's FMU as it is (``builtin``: built on demand);
-* ``resources/chassis.fmu``: the PyBullet chassis as an FMU (fmus.chassis_fmu), built for
-  the scenario's chassis parameters, road, track and speed (km/h -> m/s);
-* ``resources/<unit>.ssv``: start values (SSP parameter sets): the hydraulic FMU's
-  parameters, its cylinder displacements at the chassis' static compression (what
-  run_scenario does) and the scenario's events at the start time;
-* ``SystemStructure.ssd``: both components with their connected connectors (name,
-  kind, type, unit), one connection per expanded scenario connection with an
+* an FMU unit: its FMU as it is (``builtin``: built on demand), one file per FMU in
+  ``resources/`` shared by all its instances (``resources/strut.fmu`` for ``strut{i}``);
+* a chassis unit: the PyBullet chassis as an FMU (fmus.chassis_fmu), built for its
+  parameters, the scenario's road and speed (km/h -> m/s) and its track;
+* ``resources/<unit>.ssv``: each component's start values (SSP parameter sets): every
+  start value the run gives the unit (its parameters, the start values flowed from the
+  chassis' static compression, cosim.scenario.assemble) and every event at the start
+  time, whichever unit it writes (a chassis' tension force too). Nothing is dropped: a
+  start value SSP cannot carry is an error;
+* ``SystemStructure.ssd``: the components with their connected and started connectors
+  (name, kind, type, unit), one connection per single scenario connection with an
   ``ssc:LinearTransformation`` (factor, offset) where it is not the identity, the
-  DefaultExperiment (start/stop time) and an annotation with the master settings.
+  DefaultExperiment (start/stop time) and an annotation with the master settings and
+  each unit's internal step.
 
-A scenario with ``units.hydraulics.mapping`` is exported at the vendor FMU's own names:
-each connection's gain/offset is composed with the mapping's (cosim.fmi.mapping), so the SSP
-needs no adapter. What SSP cannot carry is refused (cosim.errors.ScenarioError, located):
-events after the start time (SSP has no schedule).
+A unit with a mapping is exported at the vendor FMU's own names: each connection's
+gain/offset is composed with the mapping's (cosim.fmi.mapping), so the SSP needs no
+adapter. What SSP cannot carry is refused (cosim.errors.ScenarioError, located): events
+after the start time (SSP has no schedule) and scripted units (no FMU). An existing
+archive is not overwritten unless ``force``.
 
 Signs and units: the FMUs' own; SI for ours (docs/architecture.md).
 """
 from __future__ import annotations
 
-import contextlib
 import math
 import tempfile
 import zipfile
@@ -58,92 +62,84 @@ def _q(ns: str, tag: str) -> str:
     return f"{{{ns}}}{tag}"
 
 
-def _located(scenario: Any, loc: tuple, msg: str) -> ScenarioError:
-    from cosim.scenario import _fmt_loc
+def _located(scenario: Any, loc: tuple, msg: str) -> Problem:
+    from cosim.scenario import format_location
 
-    return ScenarioError(scenario.source.path, [Problem(_fmt_loc(loc), msg, scenario.source.line(loc))])
-
-
-def _hydraulic_fmu(scenario: Any) -> Path:
-    from cosim.fmi.description import fmu_problem
-    from cosim.run import builtin_fmu_path
-
-    spec = scenario.units.hydraulics
-    if spec.path == "builtin":
-        return builtin_fmu_path()
-    why = fmu_problem(spec.path)
-    if why:
-        raise _located(scenario, ("units", "hydraulics", "path"), why)
-    return Path(spec.path)
+    return Problem(format_location(loc), msg, scenario.source.line(loc))
 
 
-def _ports(scenario: Any, fmu: Path) -> dict[str, Any]:
-    """Our port name -> PortMap (mapping) for a mapped hydraulic FMU; {} otherwise."""
-    from cosim.fmi.units import unit_definitions
-    from cosim.fmi.mapping import resolve_mapping
-    from cosim.fmi.description import read_description, read_fmu_variables
+def _resource(inst: Any) -> str:
+    """The archive name of a unit's FMU: the unit's name, or for instances the key without placeholders."""
+    import re
 
-    mapping = scenario.units.hydraulics.mapping
-    if not mapping:
-        return {}
-    ports, problems = resolve_mapping(mapping, read_fmu_variables(fmu), definitions=unit_definitions(read_description(fmu)),
-                                      fmu=fmu.name)
-    if problems:  # hydraulics_variables reports these with lines; this is a fallback
-        raise BadInput("; ".join(f"{p.key}: {p.message}" for p in problems))
-    return {p.port: p for p in ports}
+    if inst.binding:
+        return re.sub(r"\{[^}]*\}", "", inst.key).strip("_") or "unit"
+    return inst.name
 
 
-def export_ssp(scenario: Any, out: str | Path) -> SSPExport:
-    """Write the scenario's system (hydraulic FMU + chassis FMU, connections, start values) to out (.ssp).
+def export_ssp(scenario: Any, out: str | Path, *, force: bool = False) -> SSPExport:
+    """Write the scenario's system (one component per unit, connections, start values) to out (.ssp).
 
-    scenario: a loaded cosim.scenario.Scenario; out: the archive to write (folders created).
-    Raises ScenarioError (located) for what SSP cannot carry or the FMUs refuse.
+    scenario: a loaded cosim.scenario.Scenario; out: the archive to write (folders
+    created); force: replace an existing archive. Raises ScenarioError (located) for what
+    SSP cannot carry or the units refuse, BadInput for a bad or existing out.
     """
-    from cosim.run import build_units
-    from cosim.scenario import expand_connections, split_endpoint
     from cosim.fmi.description import read_fmu_variables
-    from cosim.fmi.vendor import apply_capabilities
+    from cosim.scenario import assemble, split_endpoint
     from fmus.build import FMUBuildError
     from fmus.chassis_fmu import build_chassis_fmu_isolated
 
     out = Path(out)
     if out.suffix != ".ssp":
         raise BadInput(f"--out {out}: an SSP archive ends in .ssp")
-    fmu = _hydraulic_fmu(scenario)
-    scenario = apply_capabilities(scenario, fmu)
+    if out.exists() and not force:
+        raise BadInput(f"--out {out}: the file exists; give another name or --force to replace it")
+    if out.exists() and out.is_dir():
+        raise BadInput(f"--out {out}: is a folder; give the .ssp file to write")
     m = scenario.master
+    problems = []
     for j, ev in enumerate(scenario.events):
         if ev.time_s > m.start_time_s + 1e-12:
-            raise _located(scenario, ("events", j, "time_s"),
-                           f"an event at {ev.time_s:g} s cannot be exported: SSP has no schedule (only start values); "
-                           f"remove it or move it to the start time {m.start_time_s:g} s")
-    # the same checks and start values as a run (mapping, references, static compression)
-    units = build_units(scenario, fmu)
+            problems.append(_located(scenario, ("events", j, "time_s"),
+                                     f"an event at {ev.time_s:g} s cannot be exported: SSP has no schedule (only "
+                                     f"start values); remove it or move it to the start time {m.start_time_s:g} s"))
+    for inst in scenario.unit_instances():
+        if inst.spec.type not in ("fmu", "pybullet"):
+            problems.append(_located(scenario, ("units", inst.key), f"unit {inst.name!r} is {inst.spec.type}: it has "
+                                     "no FMU to export; only fmu and pybullet units can be exported"))
+    if problems:
+        raise ScenarioError(scenario.source.path, problems)
+    # the same checks and start values as a run (mapping, references, flowed start values)
+    asm = assemble(scenario)
     try:
-        hyd_unit, ch_unit = units["hydraulics"], units["chassis"]
-        hyd_vars = read_fmu_variables(fmu)
-        ch_vars = ch_unit.variables()
-        ports = _ports(scenario, fmu)
-        fmu_start = dict(getattr(hyd_unit, "inner", hyd_unit).parameters)
+        comps: dict[str, dict[str, Any]] = {}
+        for inst in scenario.unit_instances():
+            u = asm.units[inst.name]
+            if inst.spec.type == "fmu":
+                fmu_unit = getattr(u, "inner", u)
+                vars_ = read_fmu_variables(fmu_unit.path)
+                comps[inst.name] = {"kind": "fmu", "path": Path(fmu_unit.path), "resource": _resource(inst),
+                                    "variables": {k: (v.causality, v.type, v.unit) for k, v in vars_.items()},
+                                    "ports": dict(getattr(u, "ports", {}) or {}), "start": dict(fmu_unit.parameters)}
+            else:
+                comps[inst.name] = {"kind": "chassis", "spec": inst.spec, "resource": inst.name,
+                                    "variables": {k: (v.causality, v.type, v.unit) for k, v in u.variables().items()},
+                                    "ports": {}, "start": {}}
     finally:
-        for u in units.values():
-            with contextlib.suppress(Exception):
-                u.terminate()
-    for ev in scenario.events:  # at the start time: start values
-        for name, value in ev.writes().items():
-            unit, var = split_endpoint(name)
-            if unit == "hydraulics":
-                p = ports.get(var)
-                fmu_start[p.variable if p else var] = value if p is None or p.type != "Real" else (value - p.offset) / p.gain
+        asm.terminate()
+    for t, unit, var, value in asm.resolved.events:  # at the start time (later ones were refused): start values
+        c = comps[unit]
+        p = c["ports"].get(var)
+        c["start"][p.variable if p else var] = value if p is None or p.type != "Real" else (value - p.offset) / p.gain
 
     def fmu_side(ref: str) -> tuple[str, str, float, float]:
         """unit, FMU variable and the map ours = G * fmu + O at one end."""
         unit, var = split_endpoint(ref)
-        p = ports.get(var) if unit == "hydraulics" else None
+        p = comps[unit]["ports"].get(var)
         return (unit, p.variable, p.gain, p.offset) if p else (unit, var, 1.0, 0.0)
 
     conns = []
-    for s, t, g, o, _ in expand_connections(scenario):
+    for s, t, g, o, _ in asm.resolved.connections:
         su, sv, sg, so = fmu_side(s)
         tu, tv, tg, to = fmu_side(t)
         # target_fmu = (g * (sg * source_fmu + so) + o - to) / tg
@@ -151,34 +147,35 @@ def export_ssp(scenario: Any, out: str | Path) -> SSPExport:
         offset = (g * so + o - to) / tg + 0.0  # + 0.0: no "-0.0" in the file
         conns.append((f"{su}.{sv}", f"{tu}.{tv}", factor, offset))
 
-    ch_params = scenario.units.chassis.parameters.model_copy(update={"speed_m_per_s": scenario.speed_kmh / 3.6})
     with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
-        try:
-            ch_fmu = build_chassis_fmu_isolated(Path(tmp), params=ch_params, road=scenario.road.to_chassis_road(),
-                                               track=scenario.units.chassis.track)
-        except FMUBuildError as exc:
-            raise RunFailed(f"the chassis FMU could not be built: {exc}") from None
-        info = {"hydraulics": (fmu, {k: (v.causality, v.type, v.unit) for k, v in hyd_vars.items()}, fmu_start),
-                "chassis": (ch_fmu, {k: (v.causality, v.type, v.unit) for k, v in ch_vars.items()}, {})}
-        ssd = _ssd(scenario, info, conns)
+        for name, c in comps.items():
+            if c["kind"] != "chassis":
+                continue
+            spec = c["spec"]
+            try:
+                c["path"] = build_chassis_fmu_isolated(Path(tmp) / name, params=spec.chassis_parameters(scenario),
+                                                       road=scenario.road.to_chassis_road(), track=spec.track)
+            except FMUBuildError as exc:
+                raise RunFailed(f"the chassis FMU of unit {name!r} could not be built: {exc}") from None
+        ssd = _ssd(scenario, comps, conns, asm.substeps)
         out.parent.mkdir(parents=True, exist_ok=True)
         part = out.with_suffix(".ssp.part")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("SystemStructure.ssd", ssd)
-            for name, (path, variables, start) in info.items():
-                z.write(path, f"resources/{_fmu_file(name, path)}")
-                if start:
-                    z.writestr(f"resources/{name}.ssv", _ssv(name, start, variables))
+            written: set[str] = set()
+            for name, c in comps.items():
+                res = f"resources/{c['resource']}.fmu"
+                if res not in written:
+                    z.write(c["path"], res)
+                    written.add(res)
+                if c["start"]:
+                    z.writestr(f"resources/{name}.ssv", _ssv(name, c["start"], c["variables"]))
         part.replace(out)
     return SSPExport(out, m.macro_step_s, m.start_time_s, m.end_time_s, conns)
 
 
-def _fmu_file(unit: str, path: Path) -> str:
-    """The FMU's name inside the archive: one per unit (resources/hydraulics.fmu, resources/chassis.fmu)."""
-    return f"{unit}.fmu"
-
-
-def _ssd(scenario: Any, info: dict[str, Any], conns: list[tuple[str, str, float, float]]) -> bytes:
+def _ssd(scenario: Any, comps: dict[str, dict[str, Any]], conns: list[tuple[str, str, float, float]],
+         substeps: dict[str, int]) -> bytes:
     ET.register_namespace("ssd", SSD_NS)
     ET.register_namespace("ssc", SSC_NS)
     ET.register_namespace("ssv", SSV_NS)
@@ -186,20 +183,21 @@ def _ssd(scenario: Any, info: dict[str, Any], conns: list[tuple[str, str, float,
                       {"version": "1.0", "name": scenario.display_name, "generationTool": "hydrocosim cosim export-ssp"})
     system = ET.SubElement(root, _q(SSD_NS, "System"), {"name": scenario.display_name})
     elements = ET.SubElement(system, _q(SSD_NS, "Elements"))
-    used: dict[str, set[str]] = {u: set() for u in info}
+    used: dict[str, set[str]] = {u: set() for u in comps}
     for s, t, _, _ in conns:
         used[s.partition(".")[0]].add(s.partition(".")[2])
         used[t.partition(".")[0]].add(t.partition(".")[2])
-    for name, (path, variables, start) in info.items():
+    for name, c in comps.items():
+        variables, start = c["variables"], c["start"]
         comp = ET.SubElement(elements, _q(SSD_NS, "Component"),
                              {"name": name, "type": "application/x-fmu-sharedlibrary",
-                              "source": f"resources/{_fmu_file(name, path)}"})
+                              "source": f"resources/{c['resource']}.fmu"})
         connectors = ET.SubElement(comp, _q(SSD_NS, "Connectors"))
         for var in sorted(used[name] | set(start), key=list(variables).index):
             causality, typ, unit = variables[var]
             kind = causality if causality in ("input", "output", "parameter") else "parameter"
-            c = ET.SubElement(connectors, _q(SSD_NS, "Connector"), {"name": var, "kind": kind})
-            ET.SubElement(c, _q(SSC_NS, _TYPE_TAG.get(typ, "Real")), {"unit": unit} if unit and typ == "Real" else {})
+            conn = ET.SubElement(connectors, _q(SSD_NS, "Connector"), {"name": var, "kind": kind})
+            ET.SubElement(conn, _q(SSC_NS, _TYPE_TAG.get(typ, "Real")), {"unit": unit} if unit and typ == "Real" else {})
         if start:
             pb = ET.SubElement(ET.SubElement(comp, _q(SSD_NS, "ParameterBindings")), _q(SSD_NS, "ParameterBinding"),
                                {"source": f"resources/{name}.ssv"})
@@ -217,9 +215,10 @@ def _ssd(scenario: Any, info: dict[str, Any], conns: list[tuple[str, str, float,
                   {"startTime": repr(m.start_time_s), "stopTime": repr(m.end_time_s)})
     ann = ET.SubElement(ET.SubElement(root, _q(SSD_NS, "Annotations")), _q(SSC_NS, "Annotation"),
                         {"type": "org.hydrocosim.master"})
-    ET.SubElement(ann, "Master", {"macroStepSize": repr(m.macro_step_s), "algorithm": m.algorithm.type,
-                                  "extrapolation": m.extrapolation,
-                                  "hydraulicsStepSize": repr(scenario.units.hydraulics.step_s or m.macro_step_s)})
+    master = ET.SubElement(ann, "Master", {"macroStepSize": repr(m.macro_step_s), "algorithm": m.algorithm.type,
+                                           "extrapolation": m.extrapolation})
+    for name in comps:
+        ET.SubElement(master, "Unit", {"name": name, "stepSize": repr(m.macro_step_s / substeps.get(name, 1))})
     return minidom.parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 

@@ -1,7 +1,8 @@
-"""Read-only observers: recorder, ride metrics (EF), breakdown events, interface energy."""
+"""Read-only observers: recorder, ride metrics (EF), breakdown events, interface energy, mapping signs."""
 from cosim.observers.base import Observer
 from cosim.observers.breakdown import Breakdowns
 from cosim.observers.energy import InterfaceEnergy
+from cosim.observers.port_sign import PortSignCheck
 from cosim.observers.recorder import MemoryRecorder, Recorder, read_recording
 from cosim.observers.ride import RideMetrics, crest_factor
 
@@ -10,6 +11,7 @@ __all__ = [
     "InterfaceEnergy",
     "MemoryRecorder",
     "Observer",
+    "PortSignCheck",
     "Recorder",
     "RideMetrics",
     "crest_factor",

@@ -1,4 +1,4 @@
-"""Suspension-breakdown events from the hydraulic FMU's ``cylinder[i].end_stop`` outputs.
+"""Suspension-breakdown events from the ``cylinder[i].end_stop`` outputs (one unit, or one per cylinder).
 
 end_stop is +1 at the top stop (positive breakdown: the wheel has compressed the
 cylinder fully), -1 at the bottom stop (negative breakdown: full extension), 0 free.
@@ -18,14 +18,19 @@ class Breakdowns(Observer):
     """Watches ``unit.cylinder[i].end_stop`` for i in ``cylinders``.
 
     unit: the hydraulic unit's name; cylinders: cylinder numbers; pattern: variable
-    name with ``{i}``. ``events`` lists dicts: cylinder, stop ("top"/"bottom"), value
-    (+1/-1), start_s, end_s, duration_s.
+    name with ``{i}``; columns: instead, cylinder number -> full column name (one unit
+    per cylinder, e.g. {3: "strut3.cylinder[3].end_stop"}). ``events`` lists dicts:
+    cylinder, stop ("top"/"bottom"), value (+1/-1), start_s, end_s, duration_s.
     """
 
-    def __init__(self, *, unit: str = "hydraulics", cylinders=range(1, 7), pattern: str = "cylinder[{i}].end_stop") -> None:
-        self.unit = unit
-        self.cylinders = list(cylinders)
-        self.pattern = pattern
+    def __init__(self, *, unit: str = "hydraulics", cylinders=range(1, 7), pattern: str = "cylinder[{i}].end_stop",
+                 columns: dict[int, str] | None = None) -> None:
+        if columns is not None:
+            self.cylinders = list(columns)
+            self._names = [columns[i] for i in self.cylinders]
+        else:
+            self.cylinders = list(cylinders)
+            self._names = [f"{unit}.{pattern.format(i=i)}" for i in self.cylinders]
         self.events: list[dict[str, Any]] = []
         self._idx: list[int] = []
         self._state: list[int] = []
@@ -33,12 +38,10 @@ class Breakdowns(Observer):
         self._t = 0.0
 
     def needs(self, available: list[str]) -> list[str] | None:
-        return [f"{self.unit}.{self.pattern.format(i=i)}" for i in self.cylinders]
+        return list(self._names)
 
     def start(self, info: Any) -> None:
-        self._idx = [
-            column_index(info.columns, f"{self.unit}.{self.pattern.format(i=i)}", "Breakdowns") for i in self.cylinders
-        ]
+        self._idx = [column_index(info.columns, name, "Breakdowns") for name in self._names]
         self._state = [0] * len(self._idx)
         self._open = [None] * len(self._idx)
         self.events = []

@@ -13,7 +13,6 @@ the builtin hydropneumatic FMU).
 from __future__ import annotations
 
 import dataclasses
-import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -61,46 +60,10 @@ def prepare_cases(cases: Iterable[Case], *, where: str) -> list[Case]:
     return out
 
 
-def _models_in(annotation: Any) -> list[type]:
-    from pydantic import BaseModel
-
-    origin = typing.get_origin(annotation)
-    if origin is typing.Annotated:
-        return _models_in(typing.get_args(annotation)[0])
-    if origin is not None:
-        return [m for a in typing.get_args(annotation) for m in _models_in(a)]
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return [annotation]
-    return []
-
-
 def scenario_known_keys(base: Mapping[str, Any], parent: tuple[str, ...]) -> list[str]:
     """Keys valid under ``parent`` (dotted path segments) of a scenario beyond those in
     ``base``: the schema's field names there, or under ``units.hydraulics.parameters``
     of the builtin FMU its parameter names (fmus.params.CircuitParameters)."""
-    from cosim.scenario import Scenario
+    from cosim.scenario import schema_keys  # units by name and type (cosim.scenario.schema)
 
-    if parent == ("units", "hydraulics", "parameters"):
-        path = base.get("units", {}).get("hydraulics", {}).get("path", "builtin")
-        if path == "builtin":
-            from fmus.params import CircuitParameters
-
-            return list(CircuitParameters.model_fields)
-        return []
-    models: list[type] = [Scenario]
-    node: Any = base
-    for seg in parent:
-        nxt = []
-        for m in models:
-            f = m.model_fields.get(seg) or next((f for f in m.model_fields.values() if f.alias == seg), None)
-            if f is not None:
-                nxt += _models_in(f.annotation)
-        node = node.get(seg) if isinstance(node, Mapping) else None
-        tag = node.get("type") if isinstance(node, Mapping) else None
-        tagged = [m for m in nxt if "type" in m.model_fields and m.model_fields["type"].default == tag]
-        models = tagged or nxt
-        if not models:
-            return []
-    if len(models) != 1:
-        return []
-    return [f.alias or n for n, f in models[0].model_fields.items()]
+    return schema_keys(base, parent)

@@ -145,6 +145,13 @@ class FMUUnit(UnitBase):
         self._cp = None  # the instance as a c_void_p (raw calls)
         self._do_step = None
 
+    def add_start_values(self, values: Mapping[str, Value]) -> None:
+        """More start values (parameters or inputs), applied in initialisation mode like
+        ``parameters``; before ``setup`` only (BadInput on an unknown or read-only name)."""
+        for k in values:
+            self._ref(k, writable=True)
+        self.parameters.update(values)
+
     # --- model description ---------------------------------------------------------
     def variables(self) -> dict[str, VariableInfo]:
         return dict(self._vars)

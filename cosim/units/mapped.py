@@ -64,14 +64,22 @@ class MappedFMUUnit(UnitBase):
                            field="mapping")
         self.ports = {p.port: p for p in ports}
         self._vars = mapped_variables(vendor, ports)
-        converted = {}
-        for k, v in (parameters or {}).items():
-            p = self.ports.get(k)
-            converted[p.variable if p else k] = self._to_vendor(p, v) if p else v
-        self.inner = FMUUnit(path, name=name, parameters=converted, logging=logging)
+        self.inner = FMUUnit(path, name=name, parameters=self._converted(parameters or {}), logging=logging)
         self.name = self.inner.name
         self.can_rollback = self.inner.can_rollback
         self.md = self.inner.md
+
+    def _converted(self, values: Mapping[str, Value]) -> dict[str, Value]:
+        """Start values at the vendor's names: a port of ours converted, a vendor name as written."""
+        out = {}
+        for k, v in values.items():
+            p = self.ports.get(k)
+            out[p.variable if p else k] = self._to_vendor(p, v) if p else v
+        return out
+
+    def add_start_values(self, values: Mapping[str, Value]) -> None:
+        """More start values (our port names converted, vendor names as written); before setup."""
+        self.inner.add_start_values(self._converted(values))
 
     @staticmethod
     def _to_vendor(p: PortMap, value: Value) -> Value:

@@ -62,8 +62,10 @@ def run_cli(args: list[str], capsys: pytest.CaptureFixture) -> tuple[int, str, s
 @pytest.fixture()
 def fakes(monkeypatch: pytest.MonkeyPatch) -> None:
     """Build the stand-in units instead of the FMU and the PyBullet chassis."""
-    monkeypatch.setattr(cosim.run, "build_units", lambda scenario, fmu_path: fake_units(scenario, c=3000.0))
+    monkeypatch.setattr(cosim.run, "build_units", lambda scenario: fake_units(scenario, c=3000.0))
 
+
+ROAD_MODE = "events: [{time_s: 0, mode: road}]\n"  # the valve inputs' source (every input needs one)
 
 BAD = {
     "malformed": ("master:\n  end_time_s: 1\n  macro_step_s: [1e-3\nroad: {type: step}\n", {3, 4}, "malformed YAML"),
@@ -165,6 +167,7 @@ def test_run_ok_writes_outputs_and_never_overwrites(built_fmu: Path, fakes: None
         road: {{type: trapezoid, start_x_m: 1.3}}
         units:
           hydraulics: {{path: {built_fmu}}}
+        events: [{{time_s: 0, mode: road}}]
         """)
     out = tmp_path / "out"
     out.mkdir()
@@ -183,8 +186,9 @@ def test_run_ok_writes_outputs_and_never_overwrites(built_fmu: Path, fakes: None
 
 def test_run_failure_exits_1_and_keeps_partial_results(built_fmu: Path, monkeypatch: pytest.MonkeyPatch,
                                                        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    monkeypatch.setattr(cosim.run, "build_units", lambda sc, fp: fake_units(sc, fail_at_time_s=0.2005))
-    p = write(tmp_path, f"master: {{end_time_s: 1.0}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n")
+    monkeypatch.setattr(cosim.run, "build_units", lambda sc: fake_units(sc, fail_at_time_s=0.2005))
+    p = write(tmp_path, f"master: {{end_time_s: 1.0}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n"
+             + ROAD_MODE)
     code, _, err = run_cli(["run", str(p), "--out", str(tmp_path / "o"), "--no-progress", "--no-plots"], capsys)
     assert code == 1
     assert "fake chassis failure" in err and "partial results kept" in err
@@ -209,7 +213,8 @@ def test_schema_command_prints_valid_json_schema(capsys: pytest.CaptureFixture) 
 ])
 def test_steps_bad_arguments_exit_2(argv: list[str], what: str, fakes: None, built_fmu: Path, tmp_path: Path,
                                     capsys: pytest.CaptureFixture) -> None:
-    p = write(tmp_path, f"master: {{end_time_s: 0.1}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n")
+    p = write(tmp_path, f"master: {{end_time_s: 0.1}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n"
+             + ROAD_MODE)
     code, _, err = run_cli(["steps", str(p), *argv, "--out", str(tmp_path / "o"), "--no-progress"], capsys)
     assert code == 2 and what in err, err
 
@@ -220,6 +225,7 @@ def test_steps_cli_writes_csv_table_and_plots(fakes: None, built_fmu: Path, tmp_
         master: {{end_time_s: 1.0}}
         road: {{type: trapezoid, start_x_m: 1.5}}
         units: {{hydraulics: {{path: {built_fmu}}}}}
+        events: [{{time_s: 0, mode: road}}]
         """)
     out = tmp_path / "study"
     code, stdout, err = run_cli(["steps", str(p), "--macro-steps", "1e-3,4e-3", "--algorithms", "jacobi,gauss-seidel",
@@ -250,7 +256,7 @@ def test_run_bad_set_exits_2(item: str, what: str, tmp_path: Path, capsys: pytes
 def test_ctrl_c_keeps_partial_results_and_exits_130(built_fmu: Path, monkeypatch: pytest.MonkeyPatch,
                                                      tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     """Ctrl-C at t = 0.25 s: the rows up to then are on disk, summary.json says interrupted."""
-    def units(sc, fp):
+    def units(sc):
         u = fake_units(sc)
         step = u["chassis"].step
 
@@ -263,7 +269,8 @@ def test_ctrl_c_keeps_partial_results_and_exits_130(built_fmu: Path, monkeypatch
         return u
 
     monkeypatch.setattr(cosim.run, "build_units", units)
-    p = write(tmp_path, f"master: {{end_time_s: 1.0}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n")
+    p = write(tmp_path, f"master: {{end_time_s: 1.0}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n"
+             + ROAD_MODE)
     code, _, err = run_cli(["run", str(p), "--out", str(tmp_path / "o"), "--no-progress", "--no-plots"], capsys)
     assert code == 130 and "interrupted" in err
     import pandas as pd

@@ -41,8 +41,7 @@ def test_suggested_mapping_is_the_hand_written_one(vendor_fmu):
     vendor's documentation (names, index pattern, sign -1 for its extension-positive convention)."""
     block = yaml_block(render_report(inspect_fmu(vendor_fmu)))
     got = block["units"]["hydraulics"]["mapping"]
-    want = {k: v for k, v in VENDOR_MAPPING.items() if not k.endswith("p_gas")}  # pressure: not a chassis port
-    assert got == want
+    assert got == VENDOR_MAPPING  # incl. the gauge pressure's offset, read from "gauge" in its description
     assert Path(block["units"]["hydraulics"]["path"]) == vendor_fmu
 
 
@@ -54,7 +53,7 @@ def test_pasted_block_makes_a_valid_swapped_scenario(vendor_fmu):
 
     data = yaml_block(render_report(inspect_fmu(vendor_fmu)))
     data.update({"master": {"macro_step_s": 0.001, "end_time_s": 0.01}, "road": {"type": "flat"}})
-    units = build_units(scenario_from_dict(data), vendor_fmu)
+    units = build_units(scenario_from_dict(data))
     assert units["hydraulics"].variables()["cylinder[6].force"].unit == "N"
     units["chassis"].terminate()
 
@@ -66,8 +65,12 @@ def test_our_fmu_maps_onto_itself(hydro_fmu):
     got = yaml_block(render_report(rep))["units"]["hydraulics"]["mapping"]
     assert got["cylinder[1..6].force"] == {"variable": "cylinder[{i}].force"}
     assert got["tension.velocity"] == {"variable": "tension.velocity"}
+    assert got["cylinder[1..6].p_gas"] == {"variable": "cylinder[{i}].p_gas"}  # "absolute", as ours
+    assert got["cylinder[1..6].oil_flow"] == {"variable": "cylinder[{i}].oil_flow"}  # "into the chamber"
+    assert got["cylinder[1..6].end_stop"] == {"variable": "cylinder[{i}].end_stop"}
     assert set(got) == {"cylinder[1..6].displacement", "cylinder[1..6].velocity", "cylinder[1..6].force",
-                        "tension.displacement", "tension.velocity", "tension.force"}
+                        "tension.displacement", "tension.velocity", "tension.force", "cylinder[1..6].p_gas",
+                        "cylinder[1..6].oil_flow", "cylinder[1..6].end_stop"}
 
 
 @pytest.fixture(scope="module")

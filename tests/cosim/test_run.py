@@ -28,7 +28,8 @@ OUTPUTS = ["chassis.hull.*", "chassis.cylinder[1..6].displacement", "hydraulics.
 
 def scenario(**over) -> object:
     data = {"master": {"end_time_s": 2.0, "macro_step_s": 1e-3, "algorithm": "gauss-seidel"},
-            "road": {"type": "flat"}, "outputs": {"variables": OUTPUTS}}
+            "road": {"type": "flat"}, "outputs": {"variables": OUTPUTS},
+            "events": [{"time_s": 0.0, "mode": "road"}]}  # every input has a source: the valves from the mode
     for k, v in over.items():
         data[k] = v
     return scenario_from_dict(data)

@@ -229,7 +229,7 @@ def test_index_patterns() -> None:
 def test_default_connections_are_the_papers_interface() -> None:
     """Paper 5.2 / architecture: every FMU kinematic input and every chassis force input driven once."""
     sc = scenario_from_dict({"master": {"end_time_s": 1}, "road": {"type": "flat"}})
-    conns = expand_connections(sc)
+    conns = expand_connections(sc, fake_variables())
     targets = [t for _, t, *_ in conns]
     assert len(targets) == len(set(targets))
     want = {f"hydraulics.cylinder[{i}].{v}" for i in range(1, 7) for v in ("displacement", "velocity")}
@@ -282,14 +282,25 @@ def test_unknown_connection_variable_located_with_closest_match(tmp_path: Path) 
 
 
 def test_two_drivers_of_one_input(tmp_path: Path) -> None:
+    """Two written connections into one input are refused (both named); a written one replaces the default's."""
     p = write(tmp_path, MINIMAL + dd("""\
         connections:
-          - default
+          - {from: chassis.hull.x, to: hydraulics.tension.displacement}
           - {from: chassis.hull.z, to: hydraulics.tension.displacement}
         """))
     with pytest.raises(ScenarioError) as info:
         check_scenario(load_scenario(p), fake_variables())
-    assert info.value.problems[0].line == 8 and "one driver per input" in str(info.value)
+    pr = [p for p in info.value.problems if "one driver per input" in p.message]
+    assert len(pr) == 1 and pr[0].line == 8 and "connections[0]" in pr[0].message and "chassis.hull.x" in pr[0].message
+    p = write(tmp_path, MINIMAL + dd("""\
+        connections:
+          - default
+          - {from: chassis.hull.z, to: hydraulics.tension.displacement}
+        events: [{time_s: 0, mode: road}]
+        """))
+    conns = check_scenario(load_scenario(p), fake_variables()).connections
+    drivers = [s for s, t, *_ in conns if t == "hydraulics.tension.displacement"]
+    assert drivers == ["chassis.hull.z"]
 
 
 def test_outputs_expand_globs_against_variables() -> None:
@@ -358,6 +369,6 @@ def test_feedthrough_names_units(tmp_path: Path) -> None:
         road: {type: flat}
         """)
     err = problems_of(p)
-    assert err.problems[0].line == 1 and "unknown unit(s) ['pump']" in err.problems[0].message
+    assert err.problems[0].line == 1 and "unknown unit 'pump'" in err.problems[0].message
     sc = scenario_from_dict({"master": {"end_time_s": 1}, "road": {"type": "flat"}})
     assert sc.master.feedthrough == "auto"

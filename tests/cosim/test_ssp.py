@@ -46,8 +46,8 @@ def write_scenario(path: Path, fmu: Path, *, mapping=None, events=None, end=N * 
             "outputs": {"variables": ["chassis.hull.z"]}}
     if mapping:
         data["units"]["hydraulics"]["mapping"] = mapping
-    if events:
-        data["events"] = events
+    # the valves' source at the start (every input needs one; a start value in the SSP)
+    data["events"] = events if events is not None else [] if mapping else [{"time_s": 0.0, "mode": "road"}]
     path.write_text(yaml.safe_dump(data))
     return path
 

@@ -27,7 +27,8 @@ def flat(end: float = 1.0):
     # the chassis' physics step must divide every macro step of the study
     return scenario_from_dict({"master": {"end_time_s": end}, "road": {"type": "flat"},
                                "units": {"chassis": {"parameters": {"physics_step_s": 2.5e-5}}},
-                               "outputs": {"variables": ["chassis.hull.*"]}})
+                               "outputs": {"variables": ["chassis.hull.*"]},
+                               "events": [{"time_s": 0.0, "mode": "road"}]})
 
 
 def test_normalised_rms_error_of_shifted_sines() -> None:

@@ -114,7 +114,8 @@ def test_swapped_scenario_reproduces_si_physics_with_chassis(vendor_fmu):
     assert swapped.ok, swapped.message
     assert swapped.master["substeps"] == {"hydraulics": 2}  # the fixed-step FMU got only its 1 ms step
 
-    units = build_units(sc, vendor_fmu)
+    units = build_units(sc)
+    units["hydraulics"].terminate()
     static = sc.units.chassis.parameters.static_compression_m
     units["hydraulics"] = SIStrutUnit(x0_m=static)
     try:
@@ -187,13 +188,12 @@ def test_no_rollback_refuses_iterative(vendor_fmu):
 ])
 def test_mapping_mismatches_name_both_sides(vendor_fmu, key, entry, words):
     """Each mismatch is a ScenarioError at units.hydraulics.mapping.<key> naming our port and theirs."""
-    from cosim.fmi.vendor import hydraulics_variables
+    from cosim.run import build_units
 
     d = scenario_dict(vendor_fmu)
     d["units"]["hydraulics"]["mapping"][key] = entry
-    sc = scenario_from_dict(d)
     with pytest.raises(ScenarioError) as e:
-        hydraulics_variables(sc, vendor_fmu)
+        build_units(scenario_from_dict(d))
     msg = str(e.value)
     assert f"units.hydraulics.mapping.{key}" in msg
     for w in words:
@@ -209,13 +209,18 @@ def test_gain_with_sign_is_rejected_by_the_schema(vendor_fmu):
 
 
 def test_unmapped_scenario_against_vendor_fmu_names_the_fmu_variables(vendor_fmu):
-    """Without a mapping the default connections meet the vendor's names: located errors naming the missing ports."""
+    """Without a mapping the default connections find none of our ports on the vendor's FMU: the chassis'
+    force inputs and the vendor's inputs are named as left without a source, with the mapping as the way out."""
     d = scenario_dict(vendor_fmu)
     del d["units"]["hydraulics"]["mapping"]
     from cosim.run import build_units
 
-    with pytest.raises(ScenarioError, match=r"default connection hydraulics.cylinder\[1\].displacement: unit 'hydraulics' has no variable"):
-        build_units(scenario_from_dict(d), vendor_fmu)
+    with pytest.raises(ScenarioError) as e:
+        build_units(scenario_from_dict(d))
+    msg = str(e.value)
+    assert "unit 'chassis': input(s) cylinder[1..6].force, tension.force have no source" in msg
+    assert "unit 'hydraulics': input(s) strut_[1..6].stroke" in msg or "strut_1.stroke" in msg
+    assert "mapping" in msg and "cosim fmu inspect" in msg
 
 
 def test_si_reference_is_the_stated_law():

@@ -169,7 +169,8 @@ def test_fmi3_in_a_scenario_gives_the_fmi2_run(hydro_fmu3, hydro_fmu):
     runs = []
     for path in (hydro_fmu3, hydro_fmu):
         sc = scenario_from_dict({"units": {"hydraulics": {"path": str(path)}},
-                                 "master": {"macro_step_s": 0.001, "end_time_s": 0.2}, "road": {"type": "trapezoid"}})
+                                 "master": {"macro_step_s": 0.001, "end_time_s": 0.2}, "road": {"type": "trapezoid"},
+                                 "events": [{"time_s": 0.0, "mode": "road"}]})
         r = run_scenario(sc, None, plots=False, keep_series=cols)
         assert r.ok, r.message
         runs.append(r.series)
