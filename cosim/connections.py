@@ -17,7 +17,6 @@ unit mismatch that no gain/offset declares.
 from __future__ import annotations
 
 import difflib
-import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -86,22 +85,28 @@ def split_ref(ref: str) -> tuple[str, str]:
 
 
 def expand_index(pattern: str, index: Mapping[str, Iterable[object]] | None) -> list[tuple[dict[str, object], str]]:
-    """All (bindings, text) of a ``{name}`` pattern over the product of the index ranges."""
+    """All (bindings, text) of a ``{name}`` pattern over the product of the index ranges
+    (the one pattern syntax, cosim.patterns; ranges in brackets expand too)."""
+    import itertools
+
     if not index:
-        return [({}, pattern)]
+        return [({}, t[0]) for t in _expand([pattern], None, pattern)]
     keys = list(index)
     out = []
     for combo in itertools.product(*(list(index[k]) for k in keys)):
         binding = dict(zip(keys, combo))
-        try:
-            out.append((binding, pattern.format(**binding)))
-        except (KeyError, IndexError, ValueError) as exc:
-            raise ConnectionError(
-                f"index pattern {pattern!r}: cannot substitute {binding} ({exc}); "
-                f"placeholders must be among {{{', '.join(keys)}}}",
-                source=pattern,
-            ) from None
+        out += [(binding, t[0]) for t in _expand([pattern], {k: [v] for k, v in binding.items()}, pattern)]
     return out
+
+
+def _expand(texts: list[str], bindings: Mapping[str, object] | None, shown: str) -> list[tuple[str, ...]]:
+    from cosim.patterns import expand_together
+
+    try:
+        return expand_together(texts, {k: list(v) if not isinstance(v, (int, str)) else v
+                                       for k, v in (bindings or {}).items()})
+    except ValueError as exc:
+        raise ConnectionError(f"index pattern {shown!r}: {exc}", source=shown) from None
 
 
 def connect(
@@ -112,11 +117,12 @@ def connect(
     offset: float = 0.0,
     index: Mapping[str, Iterable[object]] | None = None,
 ) -> list[Connection]:
-    """Connections from one line; ``index`` maps placeholder -> values (e.g. ``{"i": range(1, 7)}``)."""
-    src = expand_index(source, index)
-    tgt = expand_index(target, index)
-    out = [Connection(s, t, float(gain), float(offset)) for (_, s), (_, t) in zip(src, tgt)]
-    if index and len({c.target for c in out}) < len(out):
+    """Connections from one line: ``{name}`` placeholders take the values of ``index``
+    (e.g. ``{"i": range(1, 7)}``), ``[1..6]`` ranges expand in place, paired between the ends
+    (cosim.patterns)."""
+    pairs = _expand([source, target], index, f"{source} -> {target}")
+    out = [Connection(s, t, float(gain), float(offset)) for s, t in pairs]
+    if len({c.target for c in out}) < len(out):
         raise ConnectionError(
             f"index pattern maps several sources onto one input: {source!r} -> {target!r}; "
             "put the placeholder in the target too",

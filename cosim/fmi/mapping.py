@@ -1,16 +1,27 @@
 """Mapping a vendor FMU's variables onto the hydraulic unit's ports (docs/architecture.md names).
 
 A scenario swaps in another hydraulic FMU by naming it and a mapping, keyed by our port
-names (index patterns allowed), each entry naming the vendor's variable::
+names (index patterns allowed, cosim.patterns), each entry naming the vendor's variable.
+An FMU of the whole circuit maps its numbered variables; an FMU of one strut is used once
+per cylinder (``for:``) and each instance maps its variables onto that cylinder's ports::
 
     units:
-      hydraulics:
+      hydraulics:                     # one FMU for the six cylinders
         type: fmu
-        path: amesim_strut.fmu
+        path: amesim_circuit.fmu
         mapping:
           cylinder[1..6].displacement: {variable: "strut_{i}.stroke", sign: -1}
           cylinder[1..6].force: {variable: "strut_{i}.force", sign: -1}
           cylinder[1..6].p_oil: {variable: "strut_{i}.pressure", offset: 101325}
+
+    units:
+      strut{i}:                       # one FMU of one strut, six instances
+        for: {i: 1..6}
+        type: fmu
+        path: one_strut.fmu
+        mapping:
+          cylinder[{i}].displacement: {variable: rod_displacement, sign: -1}
+          cylinder[{i}].force: {variable: rod_force}
 
 Conversion (one affine map per port, ours = G * vendor + O, SI on our side):
 
@@ -30,22 +41,20 @@ incompatible dimension, unknown or undeclared vendor unit without an explicit ga
 """
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from cosim.fmi.units import SIUnit, dim_text, si_unit
+from cosim.spec import SpecModel
 
 __all__ = ["PortMapSpec", "PortMap", "MappingProblem", "resolve_mapping", "hydraulic_ports", "expand_entry"]
 
 
-class PortMapSpec(BaseModel):
+class PortMapSpec(SpecModel):
     """One mapping entry: which vendor variable plays one of our ports, and how to convert."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     variable: str = Field(description="the vendor FMU's variable; with an index pattern in the key use {i} "
                           "(e.g. 'strut_{i}.force') or the same [a..b] range")
@@ -104,45 +113,12 @@ def hydraulic_ports() -> dict[str, tuple[str, str, str]]:
     return out
 
 
-_RANGE = re.compile(r"\[([^\]]*)\]")
-
-
-def _index_values(key: str) -> list[int] | None:
-    """The values of the first index pattern in key ([1..6], [1,3]); None if it has none."""
-    for m in _RANGE.finditer(key):
-        inner = m.group(1).strip()
-        if re.fullmatch(r"\d+", inner):
-            continue
-        if re.fullmatch(r"\d+\s*\.\.\s*\d+", inner):
-            lo, hi = (int(s) for s in inner.split(".."))
-            return list(range(lo, hi + 1))
-        if re.fullmatch(r"\d+(\s*,\s*\d+)+", inner):
-            return [int(s) for s in inner.split(",")]
-        raise ValueError(f"bad index pattern [{inner}]; valid: [3], [1..6], [1,3,5]")
-    return None
-
-
 def expand_entry(key: str, variable: str) -> list[tuple[str, str]]:
-    """(our name, vendor name) pairs of one entry; ValueError when the two sides do not match up."""
-    from cosim.scenario import expand_pattern
+    """(our name, vendor name) pairs of one entry (cosim.patterns: a {i} in the variable takes
+    the key's first range); ValueError when the two sides do not match up."""
+    from cosim.patterns import expand_together
 
-    ours = expand_pattern(key)
-    if "{" in variable:
-        idx = _index_values(key)
-        if idx is None:
-            raise ValueError(f"'{variable}' has a placeholder but '{key}' no index range")
-        try:
-            theirs = [variable.format(i=i) for i in idx]
-        except (KeyError, IndexError, ValueError) as exc:
-            raise ValueError(f"'{variable}': only the placeholder {{i}} is known ({exc})") from None
-        return list(zip(ours, theirs))
-    theirs = expand_pattern(variable)
-    if len(theirs) != len(ours):
-        if len(theirs) == 1:
-            raise ValueError(f"'{key}' names {len(ours)} ports but '{variable}' one variable; "
-                             "write the vendor's index as {i} (e.g. 'strut_{i}.force') or a range")
-        raise ValueError(f"'{key}' expands to {len(ours)} names but '{variable}' to {len(theirs)}")
-    return list(zip(ours, theirs))
+    return [(a, b) for a, b in expand_together([key, variable])]
 
 
 def _an(word: str) -> str:

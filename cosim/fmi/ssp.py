@@ -10,7 +10,8 @@
   start value the run gives the unit (its parameters, the start values flowed from the
   chassis' static compression, cosim.scenario.assemble) and every event at the start
   time, whichever unit it writes (a chassis' tension force too). Nothing is dropped: a
-  start value SSP cannot carry is an error;
+  start value SSP cannot carry is an error. Every set is named ``start``: a master that
+  applies parameter sets by name (ecos: ``sim.init(t0, "start")``) applies them all;
 * ``SystemStructure.ssd``: the components with their connected and started connectors
   (name, kind, type, unit), one connection per single scenario connection with an
   ``ssc:LinearTransformation`` (factor, offset) where it is not the identity, the
@@ -38,12 +39,14 @@ from xml.etree import ElementTree as ET
 
 from cosim.errors import BadInput, Problem, RunFailed, ScenarioError
 
-__all__ = ["export_ssp", "SSPExport", "SSD_NS", "SSC_NS", "SSV_NS"]
+__all__ = ["export_ssp", "SSPExport", "SSD_NS", "SSC_NS", "SSV_NS", "START_SET"]
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 _TYPE_TAG = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"}
+# every component's start values are one named parameter set (ecos applies a set by name: init(t0, "start"))
+START_SET = "start"
 
 
 @dataclass
@@ -224,7 +227,7 @@ def _ssd(scenario: Any, comps: dict[str, dict[str, Any]], conns: list[tuple[str,
 
 def _ssv(name: str, start: dict[str, Any], variables: dict[str, tuple]) -> bytes:
     ET.register_namespace("ssv", SSV_NS)
-    root = ET.Element(_q(SSV_NS, "ParameterSet"), {"version": "1.0", "name": f"{name}-start"})
+    root = ET.Element(_q(SSV_NS, "ParameterSet"), {"version": "1.0", "name": START_SET})
     params = ET.SubElement(root, _q(SSV_NS, "Parameters"))
     for var, value in start.items():
         typ = variables[var][1]

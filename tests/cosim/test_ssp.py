@@ -53,7 +53,7 @@ def write_scenario(path: Path, fmu: Path, *, mapping=None, events=None, end=N * 
 
 
 def run_ecos(ssp: Path, names: list[str]) -> list[list[float]]:
-    proc = subprocess.run([sys.executable, str(VENDOR / "ecospy_ssp_run.py"), str(ssp), "0.001", str(N), "-", *names],
+    proc = subprocess.run([sys.executable, str(VENDOR / "ecospy_ssp_run.py"), str(ssp), "0.001", str(N), "start", *names],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     d = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -146,3 +146,60 @@ def test_what_ssp_cannot_carry_is_refused(fmus, tmp_path):
     with pytest.raises(BadInput, match=r"\.ssp"):
         export_ssp(load_scenario(write_scenario(tmp_path / "ok.yaml", fmus["hydro"])), tmp_path / "x.zip")
     assert main(["export-ssp", str(tmp_path / "missing.yaml")]) == 2
+
+
+def test_six_strut_instances_export_and_reproduce_under_ecos(tmp_path):
+    """Six instances of the one-strut C FMU + the chassis: seven components sharing one archived FMU,
+    each strut's start values (its parameter in bar, its displacement flowed from the chassis' static
+    compression, in mm extension positive) and the chassis' tension force from an event at t = 0 in
+    their parameter sets; ecos runs it and reproduces `cosim run` (chassis trajectory and forces)."""
+    from vendor_fmus import ONE_STRUT_MAPPING, build_one_strut
+
+    fmu = build_one_strut(tmp_path)
+    data = {"name": "six", "units": {
+        "strut{i}": {"for": {"i": "1..6"}, "type": "fmu", "path": str(fmu), "parameters": {"precharge_pressure": 5.875},
+                     "mapping": dict(ONE_STRUT_MAPPING)},
+        "chassis": {"type": "pybullet", "parameters": {"static_compression_m": 0.0195}}},
+        "master": {"algorithm": "jacobi", "macro_step_s": 1e-3, "end_time_s": N * 1e-3, "feedthrough": []},
+        "road": {"type": "trapezoid"}, "outputs": {"variables": ["chassis.hull.z"]},
+        "events": [{"time_s": 0.0, "set": {"chassis.tension.force": 9000.0}}]}
+    sc = tmp_path / "six.yaml"
+    sc.write_text(yaml.safe_dump(data, sort_keys=False))
+    done = export_ssp(load_scenario(sc), tmp_path / "six.ssp")
+    z = zipfile.ZipFile(done.path)
+    names = sorted(z.namelist())
+    assert names == sorted(["SystemStructure.ssd", "resources/strut.fmu", "resources/chassis.fmu", "resources/chassis.ssv"]
+                           + [f"resources/strut{i}.ssv" for i in range(1, 7)])
+    root = ET.fromstring(z.read("SystemStructure.ssd"))
+    comps = root.findall(f".//{{{SSD_NS}}}Component")
+    assert [c.get("name") for c in comps] == [f"strut{i}" for i in range(1, 7)] + ["chassis"]
+    assert {c.get("source") for c in comps[:6]} == {"resources/strut.fmu"}
+    ssv3 = z.read("resources/strut3.ssv").decode()
+    assert 'name="precharge_pressure"' in ssv3 and 'value="5.875"' in ssv3
+    assert 'name="rod_displacement"' in ssv3 and 'value="-19.5"' in ssv3
+    assert 'name="tension.force"' in z.read("resources/chassis.ssv").decode()
+    ecos = run_ecos(done.path, [f"chassis::{n}" for n in CHASSIS_OUT + CHASSIS_IN])
+    compare(ecos, run_ours(sc), force_tol=1e-9)
+
+
+def test_an_existing_archive_is_not_overwritten(fmus, tmp_path, capsys):
+    """`--out existing.ssp` is exit 2 and leaves the file as it was; --force replaces it."""
+    sc = write_scenario(tmp_path / "s.yaml", fmus["hydro"])
+    out = tmp_path / "mine.ssp"
+    out.write_bytes(b"my own archive")
+    assert main(["export-ssp", str(sc), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "exists" in err and "--force" in err and out.read_bytes() == b"my own archive"
+    assert main(["export-ssp", str(sc), "--out", str(out), "--force"]) == 0
+    assert zipfile.is_zipfile(out)
+
+
+def test_a_scripted_unit_cannot_be_exported(fmus, tmp_path):
+    data = yaml.safe_load(write_scenario(tmp_path / "s.yaml", fmus["hydro"]).read_text())
+    data["units"]["chassis"] = {"type": "pybullet"}
+    data["units"]["spring"] = {"type": "scripted", "inputs": {"x": "m"}, "outputs": {"f": "N"}, "d": [[1.0]]}
+    data["connections"] = ["default", {"from": "chassis.hull.z", "to": "spring.x"}]
+    p = tmp_path / "scripted.yaml"
+    p.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError, match=r"units.spring.*scripted: it has no FMU to export"):
+        export_ssp(load_scenario(p), tmp_path / "x.ssp")
