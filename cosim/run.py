@@ -246,7 +246,7 @@ def run_scenario(
     units: Mapping[str, Any] | None = None,
     progress: bool = False,
     plots: bool = True,
-    keep_series: Sequence[str] | None = None,
+    keep_series: Sequence[str] | bool | None = None,
     observers: Sequence[Any] = (),
 ) -> RunSummary:
     """Run one scenario; write timeseries.parquet, summary.json and plots into out_dir.
@@ -283,7 +283,8 @@ def run_scenario(
         signs = PortSignCheck.for_units(scenario, asm.units)
         obs: list[Any] = [watch] + ([ride] if ride else []) + [energy] + ([breaks] if breaks else []) \
             + ([signs] if signs else [])
-        mem = MemoryRecorder(columns=list(keep_series)) if keep_series else None
+        keep = recorded if keep_series is True else keep_series
+        mem = MemoryRecorder(columns=list(keep)) if keep else None
         if mem is not None:
             obs.append(mem)
         recorder = None

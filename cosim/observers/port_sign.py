@@ -7,8 +7,9 @@ run diverges with nothing but a huge hull acceleration to show for it. This obse
 keeps (x, v, F) of every cylinder of a unit with a mapping over the first rows of the run;
 :meth:`PortSignCheck.hint` (asked when the run diverged) names the mapping entries of the
 ports whose stiffness dF/dx, fitted with the damping as F = a + k x + c v by least
-squares, came out negative, or, when none did, says that a mapping sign is still worth
-checking. Displacements in m, velocities in m/s, forces in N (ours).
+squares, came out negative; when every one came out positive it says the signs look
+right (the step is the likelier cause), and when there was too little motion to tell,
+that a mapping sign is still worth checking. Displacements in m, velocities in m/s, forces in N (ours).
 """
 from __future__ import annotations
 
@@ -123,7 +124,11 @@ class PortSignCheck(Observer):
 
     def hint(self) -> str:
         """The likely cause of a divergence in the mapping's signs, for the run's message."""
-        bad = [p for p, s in zip(self.ports, self.slopes()) if s is not None and s < 0]
+        slopes = self.slopes()
+        bad = [p for p, s in zip(self.ports, slopes) if s is not None and s < 0]
+        if not bad and slopes and all(s is not None and s > 0 for s in slopes):
+            return ("the mapped cylinders' signs look right (each force rose with compression): try a smaller "
+                    "macro step or master.algorithm linear-implicit")
         if bad:
             p = bad[0]
             more = f" (and {len(bad) - 1} more cylinder(s))" if len(bad) > 1 else ""

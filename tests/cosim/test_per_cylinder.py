@@ -226,3 +226,32 @@ def test_shipped_per_cylinder_scenario_runs_end_to_end(strut_fmu, tmp_path, caps
     finally:
         ch.close()
     assert float(forces[-400:].sum(axis=1).mean()) == pytest.approx(static, rel=0.02)
+
+
+def test_a_scripted_tensioner_closes_the_tension_loop(strut_fmu):
+    """A scripted spring-damper written in the scenario plays the tension cylinder: the default connections
+    find its tension ports, the written connection adds the preload (and replaces the default's), and the
+    chassis receives F = 6000 N + k x + c v of its own idler motion one exchange earlier (gauss-seidel)."""
+    k, c = 5.0e5, 1.0e3
+    d = per_cylinder(strut_fmu, end=0.3, h=1e-3, algorithm="gauss-seidel", road={"type": "flat"}, speed=0.0)
+    del d["hold"]
+    d["units"]["tensioner"] = {"type": "scripted", "inputs": {"tension.displacement": "m", "tension.velocity": "m/s"},
+                               "outputs": {"tension.force": "N"}, "d": [[k, c]]}
+    d["connections"] = ["default", {"from": "tensioner.tension.force", "to": "chassis.tension.force", "offset": 6000.0}]
+    sc = scenario_from_dict(d)
+    cols = ["time", "chassis.tension.force", "chassis.tension.displacement", "chassis.tension.velocity"]
+    s = run_scenario(sc, None, plots=False, keep_series=cols)
+    assert s.ok, s.message
+    f, x, v = (np.array(s.series[cname]) for cname in cols[1:])
+    assert np.ptp(x) > 1e-6  # the idler moved
+    np.testing.assert_allclose(f[1:], 6000.0 + k * x[:-1] + c * v[:-1], rtol=1e-12, atol=1e-9)
+
+
+def test_a_too_large_step_is_not_blamed_on_the_mapping(strut_fmu):
+    """Right signs, gauss-seidel at 3 ms over the barrier (unstable for the stiff struts): diverges, and
+    the message says the signs look right (a smaller step or linear-implicit) instead of blaming them."""
+    sc = scenario_from_dict(per_cylinder(strut_fmu, end=0.5, h=3e-3, algorithm="gauss-seidel",
+                                         road={"type": "trapezoid", "start_x_m": 0.3}, speed=3.0))
+    s = run_scenario(sc, None, plots=False)
+    assert s.status == "diverged", s.message
+    assert "signs look right" in s.message and "linear-implicit" in s.message
