@@ -425,9 +425,8 @@ class Scenario(SpecModel):
         if not isinstance(data, dict) or not isinstance(data.get("units"), dict):
             return data
         units = dict(data["units"])
-        if set(units) <= set(PAPER_UNITS):
-            for n in PAPER_UNITS:
-                units.setdefault(n, {})
+        if set(units) <= set(PAPER_UNITS):  # the pair, in its order (hydraulics, chassis) whatever was written
+            units = {n: units.get(n, {}) for n in PAPER_UNITS}
         for n, t in PAPER_UNITS.items():
             if n in units and units[n] is None:
                 units[n] = {}

@@ -372,3 +372,21 @@ def test_feedthrough_names_units(tmp_path: Path) -> None:
     assert err.problems[0].line == 1 and "unknown unit 'pump'" in err.problems[0].message
     sc = scenario_from_dict({"master": {"end_time_s": 1}, "road": {"type": "flat"}})
     assert sc.master.feedthrough == "auto"
+
+
+def test_dotted_overrides_reach_units_by_name(tmp_path: Path) -> None:
+    """`--set units.<name>.parameters.X` (sweeps, sensitivity, the CLI) for the paper's names, in a file that
+    names them and in one that does not, and for an instance template (strut{i})."""
+    sc = load_scenario(SCENARIOS / "trapezoid.yaml").with_overrides({
+        "units.hydraulics.parameters.pipe_diameter": 0.008, "units.chassis.parameters.hull_mass_kg": 1300.0,
+        "units.chassis.track": "chain"})
+    assert sc.units.hydraulics.parameters["pipe_diameter"] == 0.008
+    assert sc.units.chassis.parameters.hull_mass_kg == 1300.0 and sc.units["chassis"].track == "chain"
+    assert sc.units.hydraulics.parameters["pipe_length"] == 0.5  # the rest of the entry kept
+    bare = scenario_from_dict({"master": {"end_time_s": 1}, "road": {"type": "flat"}})
+    sc = bare.with_overrides({"units.chassis.parameters.hull_mass_kg": 1100.0})
+    assert sc.unit_names() == ["hydraulics", "chassis"] and sc.units.chassis.parameters.hull_mass_kg == 1100.0
+    per = load_scenario(SCENARIOS / "per-cylinder.yaml").with_overrides({"units.strut{i}.parameters.damping": 4.0})
+    assert [u.spec.parameters["damping"] for u in per.unit_instances()[:6]] == [4.0] * 6
+    with pytest.raises(ScenarioError, match="unknown field 'trak'"):
+        bare.with_overrides({"units.chassis.trak": "band"})
