@@ -13,7 +13,8 @@ load hits all alike), microseconds of wall time:
 * ``master_N_us``: the master's loop per macro step with N instances (RunResult.loop_time_s);
 * ``overhead_N_us`` = master_N - N * fmu_step - source: the master's own bookkeeping;
   ``overhead_N_fraction`` of master_N; ``scaling`` = (master_6 - source) / (master_1 - source)
-  (6 if the cost is the instances' own).
+  (6 if the cost is the instances' own); ``per_round_median``: the same ratios taken within
+  each round, then their median (steadier on a loaded machine).
 
 Usage: python bench/bench_instances.py [--steps N] [--rounds R] [--instances 6]
 """
@@ -200,6 +201,15 @@ def main(argv: list[str] | None = None) -> int:
     out["scaling"] = round((med[f"master_{n}_us"] - med[f"source_{n}_us"]) /
                            (med["master_1_us"] - med["source_1_us"]), 3)
     out["master_per_fmu_step"] = round(med[f"master_{n}_us"] / (n * f), 3)
+    # the same ratios within each round (the five measurements of a round run back to back, so a
+    # slow phase of the shared machine scales all of them), then their median
+    rounds = range(a.rounds)
+    per_scaling = [(samples[f"master_{n}_us"][r] - samples[f"source_{n}_us"][r]) /
+                   (samples["master_1_us"][r] - samples["source_1_us"][r]) for r in rounds]
+    per_over = [(samples[f"master_{n}_us"][r] - n * samples["fmu_step_us"][r] - samples[f"source_{n}_us"][r]) /
+                samples[f"master_{n}_us"][r] for r in rounds]
+    out["per_round_median"] = {"scaling": round(statistics.median(per_scaling), 3),
+                               f"overhead_{n}_fraction": round(statistics.median(per_over), 3)}
     print(json.dumps(out, indent=1))
     return 0
 

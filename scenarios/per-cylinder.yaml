@@ -15,7 +15,7 @@ units:
     type: fmu
     path: fmus/one_strut.fmu
     parameters:                    # the FMU's own names and units (bar, N.s/mm)
-      precharge_pressure: 5.875    # bar absolute: carries the hull at ~19.5 mm, as the builtin circuit does
+      precharge_pressure: 7.89     # bar absolute: 2845 N at 19.5 mm, the static load the chassis puts on each cylinder
       damping: 3.0
     mapping:                       # our port of cylinder i <- the strut's variable
       cylinder[{i}].displacement: {variable: rod_displacement, sign: -1}   # extension positive

@@ -99,6 +99,15 @@ def test_shipped_scenarios_validate(name: str) -> None:
     jsonschema.validate(data, scenario_json_schema())
 
 
+def test_per_cylinder_file_obeys_the_json_schema_and_names_seven_units() -> None:
+    """The per-cylinder case: six instances of one FMU entry and the chassis; the editors' JSON Schema accepts it."""
+    sc = load_scenario(SCENARIOS / "per-cylinder.yaml")
+    assert sc.unit_names() == [f"strut{i}" for i in range(1, 7)] + ["chassis"]
+    assert sc.stepping_order()[0] == "chassis" and sc.chassis_names() == ["chassis"]
+    data = yaml.load((SCENARIOS / "per-cylinder.yaml").read_text(), Loader=_Loader)
+    jsonschema.validate(data, scenario_json_schema())
+
+
 def test_trapezoid_is_the_papers_case() -> None:
     """Paper 5.2: 176 mm trapezoid at 1 km/h; ride-study nominal d = 6 mm, l = 0.5 m, L = 85 mm."""
     sc = load_scenario(SCENARIOS / "trapezoid.yaml")
