@@ -255,3 +255,22 @@ def test_a_too_large_step_is_not_blamed_on_the_mapping(strut_fmu):
     s = run_scenario(sc, None, plots=False)
     assert s.status == "diverged", s.message
     assert "signs look right" in s.message and "linear-implicit" in s.message
+
+
+def test_defaults_adapt_and_only_what_is_written_is_checked(strut_fmu, tmp_path, capsys):
+    """No tension cylinder and no valves among the units: the default connections drive the six cylinders
+    only, the default outputs record what the units have (no problem about names the file never wrote);
+    a listed output that cannot be recorded (a parameter) is exit 2 before the run, not a failed run."""
+    import cosim
+
+    res = cosim.check(scenario_from_dict(per_cylinder(strut_fmu)))
+    targets = sorted(t for _, t, *_ in res.connections)
+    assert len(targets) == 18 and "chassis.tension.force" not in targets and res.held == ["chassis.tension.force"]
+    assert "strut3.cylinder[3].p_gas" in res.recorded and "strut3.cylinder[3].end_stop" in res.recorded
+    assert not any("p_oil" in c or "tension" in c and c.startswith("strut") for c in res.recorded)
+    d = per_cylinder(strut_fmu, outputs={"variables": ["chassis.hull.z", "strut1.precharge_pressure"]})
+    p = tmp_path / "out.yaml"
+    p.write_text(yaml.safe_dump(d))
+    assert main(["run", str(p), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "strut1.precharge_pressure is a parameter that nothing drives" in err and not (tmp_path / "o").exists()
