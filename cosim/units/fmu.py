@@ -36,13 +36,14 @@ from typing import Any
 
 from cosim.connections import closest
 from cosim.errors import BadInput, FMICallError, FMUError, UnitError
+from cosim.fmi.calls import STATUS, value_call
 from cosim.fmi.description import read_description, read_fmu_variables, variable_infos
 from cosim.units import fmu_exit as _fmu_exit
 from cosim.units.base import UnitBase, Value, VariableInfo
 
 __all__ = ["FMUUnit", "read_fmu_variables"]
 
-_STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+_STATUS = STATUS
 
 # realpath -> (mtime, unzip dir): one extraction per FMU file per process
 _EXTRACTED: dict[str, tuple[float, str]] = {}
@@ -373,13 +374,8 @@ class FMUUnit(UnitBase):
         return groups
 
     def _io(self, typ: str, write: bool):
-        """(raw function name, ctypes value type, extra nValues argument?) for a type."""
-        if self.fmi3:
-            name = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}[typ]
-            ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int32, "Boolean": ctypes.c_bool}[typ]
-            return ("fmi3Set" if write else "fmi3Get") + name, ctype, True
-        ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}[typ]
-        return ("fmi2Set" if write else "fmi2Get") + typ, ctype, False
+        """(raw function name, ctypes value type, extra nValues argument?) for a type (cosim.fmi.calls)."""
+        return value_call(self.fmi3, typ, write)
 
     def make_getter(self, names: Sequence[str]):
         names = list(names)
