@@ -274,3 +274,24 @@ def test_defaults_adapt_and_only_what_is_written_is_checked(strut_fmu, tmp_path,
     assert main(["run", str(p), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "strut1.precharge_pressure is a parameter that nothing drives" in err and not (tmp_path / "o").exists()
+
+
+def test_pattern_connections_at_the_vendors_names_equal_the_mapped_run(strut_fmu):
+    """No mapping at all: connections by pattern between the chassis and the struts' own variables, the units
+    converted by gain (m -> mm extension positive: -1000; kN -> N: 1000), `for: {i: 1..6}`: the same run as
+    the mapped one (to rounding of x / -0.001 against -1000 x)."""
+    d = per_cylinder(strut_fmu, mapping={})
+    d["units"]["strut{i}"].pop("mapping")
+    d["connections"] = [
+        {"from": "chassis.cylinder[{i}].displacement", "to": "strut{i}.rod_displacement", "gain": -1000.0,
+         "for": {"i": "1..6"}},
+        {"from": "chassis.cylinder[{i}].velocity", "to": "strut{i}.rod_velocity", "gain": -1000.0, "for": {"i": "1..6"}},
+        {"from": "strut{i}.rod_force", "to": "chassis.cylinder[{i}].force", "gain": 1000.0, "for": {"i": "1..6"}},
+    ]
+    cols = ["time", "chassis.hull.z"] + [f"chassis.cylinder[{i}].force" for i in range(1, 7)]
+    direct = run_scenario(scenario_from_dict(d), None, plots=False, keep_series=cols)
+    mapped = run_scenario(scenario_from_dict(per_cylinder(strut_fmu)), None, plots=False, keep_series=cols)
+    assert direct.ok and mapped.ok, (direct.message, mapped.message)
+    for c in cols[1:]:
+        scale = max(abs(v) for v in mapped.series[c])
+        assert max(abs(a - b) for a, b in zip(direct.series[c], mapped.series[c])) <= 1e-9 * scale, c
