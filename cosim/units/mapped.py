@@ -1,7 +1,7 @@
 """A vendor FMU seen through a port mapping: our names, our signs, SI units.
 
 Wraps :class:`cosim.units.fmu.FMUUnit`. Each mapped port is exposed under our name
-(docs/architecture.md) with ``ours = gain * vendor + offset`` (cosim.mapping resolves
+(docs/architecture.md) with ``ours = gain * vendor + offset`` (cosim.fmi.mapping resolves
 the gains from the declared units, signs and explicit gains); inputs are written as
 ``vendor = (ours - offset) / gain``. Unmapped vendor variables stay visible under their
 own names and units (record them, set parameters); the mapped vendor names are hidden
@@ -15,7 +15,7 @@ from pathlib import Path
 from collections.abc import Mapping, Sequence
 
 from cosim.errors import BadInput
-from cosim.mapping import PortMap, PortMapSpec, resolve_mapping
+from cosim.fmi.mapping import PortMap, PortMapSpec, resolve_mapping
 from cosim.units.base import UnitBase, Value, VariableInfo
 from cosim.units.fmu import FMUUnit
 
@@ -53,10 +53,10 @@ class MappedFMUUnit(UnitBase):
         parameters: Mapping[str, Value] | None = None,
         logging: bool = False,
     ) -> None:
-        from cosim.fmu_units import unit_definitions
-        from cosim.units.fmu import read_fmu_variables, _read_md
+        from cosim.fmi.units import unit_definitions
+        from cosim.fmi.description import read_description, read_fmu_variables
 
-        md = _read_md(Path(path))
+        md = read_description(path, need_binary=False)
         vendor = read_fmu_variables(path)
         ports, problems = resolve_mapping(mapping, vendor, definitions=unit_definitions(md), fmu=str(path))
         if problems:
@@ -64,14 +64,22 @@ class MappedFMUUnit(UnitBase):
                            field="mapping")
         self.ports = {p.port: p for p in ports}
         self._vars = mapped_variables(vendor, ports)
-        converted = {}
-        for k, v in (parameters or {}).items():
-            p = self.ports.get(k)
-            converted[p.variable if p else k] = self._to_vendor(p, v) if p else v
-        self.inner = FMUUnit(path, name=name, parameters=converted, logging=logging)
+        self.inner = FMUUnit(path, name=name, parameters=self._converted(parameters or {}), logging=logging)
         self.name = self.inner.name
         self.can_rollback = self.inner.can_rollback
         self.md = self.inner.md
+
+    def _converted(self, values: Mapping[str, Value]) -> dict[str, Value]:
+        """Start values at the vendor's names: a port of ours converted, a vendor name as written."""
+        out = {}
+        for k, v in values.items():
+            p = self.ports.get(k)
+            out[p.variable if p else k] = self._to_vendor(p, v) if p else v
+        return out
+
+    def add_start_values(self, values: Mapping[str, Value]) -> None:
+        """More start values (our port names converted, vendor names as written); before setup."""
+        self.inner.add_start_values(self._converted(values))
 
     @staticmethod
     def _to_vendor(p: PortMap, value: Value) -> Value:

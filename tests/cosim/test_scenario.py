@@ -99,6 +99,15 @@ def test_shipped_scenarios_validate(name: str) -> None:
     jsonschema.validate(data, scenario_json_schema())
 
 
+def test_per_cylinder_file_obeys_the_json_schema_and_names_seven_units() -> None:
+    """The per-cylinder case: six instances of one FMU entry and the chassis; the editors' JSON Schema accepts it."""
+    sc = load_scenario(SCENARIOS / "per-cylinder.yaml")
+    assert sc.unit_names() == [f"strut{i}" for i in range(1, 7)] + ["chassis"]
+    assert sc.stepping_order()[0] == "chassis" and sc.chassis_names() == ["chassis"]
+    data = yaml.load((SCENARIOS / "per-cylinder.yaml").read_text(), Loader=_Loader)
+    jsonschema.validate(data, scenario_json_schema())
+
+
 def test_trapezoid_is_the_papers_case() -> None:
     """Paper 5.2: 176 mm trapezoid at 1 km/h; ride-study nominal d = 6 mm, l = 0.5 m, L = 85 mm."""
     sc = load_scenario(SCENARIOS / "trapezoid.yaml")
@@ -229,7 +238,7 @@ def test_index_patterns() -> None:
 def test_default_connections_are_the_papers_interface() -> None:
     """Paper 5.2 / architecture: every FMU kinematic input and every chassis force input driven once."""
     sc = scenario_from_dict({"master": {"end_time_s": 1}, "road": {"type": "flat"}})
-    conns = expand_connections(sc)
+    conns = expand_connections(sc, fake_variables())
     targets = [t for _, t, *_ in conns]
     assert len(targets) == len(set(targets))
     want = {f"hydraulics.cylinder[{i}].{v}" for i in range(1, 7) for v in ("displacement", "velocity")}
@@ -282,14 +291,25 @@ def test_unknown_connection_variable_located_with_closest_match(tmp_path: Path) 
 
 
 def test_two_drivers_of_one_input(tmp_path: Path) -> None:
+    """Two written connections into one input are refused (both named); a written one replaces the default's."""
     p = write(tmp_path, MINIMAL + dd("""\
         connections:
-          - default
+          - {from: chassis.hull.x, to: hydraulics.tension.displacement}
           - {from: chassis.hull.z, to: hydraulics.tension.displacement}
         """))
     with pytest.raises(ScenarioError) as info:
         check_scenario(load_scenario(p), fake_variables())
-    assert info.value.problems[0].line == 8 and "one driver per input" in str(info.value)
+    pr = [p for p in info.value.problems if "one driver per input" in p.message]
+    assert len(pr) == 1 and pr[0].line == 8 and "connections[0]" in pr[0].message and "chassis.hull.x" in pr[0].message
+    p = write(tmp_path, MINIMAL + dd("""\
+        connections:
+          - default
+          - {from: chassis.hull.z, to: hydraulics.tension.displacement}
+        events: [{time_s: 0, mode: road}]
+        """))
+    conns = check_scenario(load_scenario(p), fake_variables()).connections
+    drivers = [s for s, t, *_ in conns if t == "hydraulics.tension.displacement"]
+    assert drivers == ["chassis.hull.z"]
 
 
 def test_outputs_expand_globs_against_variables() -> None:
@@ -358,6 +378,24 @@ def test_feedthrough_names_units(tmp_path: Path) -> None:
         road: {type: flat}
         """)
     err = problems_of(p)
-    assert err.problems[0].line == 1 and "unknown unit(s) ['pump']" in err.problems[0].message
+    assert err.problems[0].line == 1 and "unknown unit 'pump'" in err.problems[0].message
     sc = scenario_from_dict({"master": {"end_time_s": 1}, "road": {"type": "flat"}})
     assert sc.master.feedthrough == "auto"
+
+
+def test_dotted_overrides_reach_units_by_name(tmp_path: Path) -> None:
+    """`--set units.<name>.parameters.X` (sweeps, sensitivity, the CLI) for the paper's names, in a file that
+    names them and in one that does not, and for an instance template (strut{i})."""
+    sc = load_scenario(SCENARIOS / "trapezoid.yaml").with_overrides({
+        "units.hydraulics.parameters.pipe_diameter": 0.008, "units.chassis.parameters.hull_mass_kg": 1300.0,
+        "units.chassis.track": "chain"})
+    assert sc.units.hydraulics.parameters["pipe_diameter"] == 0.008
+    assert sc.units.chassis.parameters.hull_mass_kg == 1300.0 and sc.units["chassis"].track == "chain"
+    assert sc.units.hydraulics.parameters["pipe_length"] == 0.5  # the rest of the entry kept
+    bare = scenario_from_dict({"master": {"end_time_s": 1}, "road": {"type": "flat"}})
+    sc = bare.with_overrides({"units.chassis.parameters.hull_mass_kg": 1100.0})
+    assert sc.unit_names() == ["hydraulics", "chassis"] and sc.units.chassis.parameters.hull_mass_kg == 1100.0
+    per = load_scenario(SCENARIOS / "per-cylinder.yaml").with_overrides({"units.strut{i}.parameters.damping": 4.0})
+    assert [u.spec.parameters["damping"] for u in per.unit_instances()[:6]] == [4.0] * 6
+    with pytest.raises(ScenarioError, match="unknown field 'trak'"):
+        bare.with_overrides({"units.chassis.trak": "band"})
