@@ -1,72 +1,284 @@
-"""Cost of one `cosim run` around the master: load + check, unit building, the run, outputs.
+"""Cost of `cosim run` end to end, its start-up, and the master loop against the units' own stepping.
 
-Runs a shipped scenario (default scenarios/trapezoid.yaml, end time cut to --end-time)
---repeat times in this process and prints JSON with medians (s): load_s (YAML ->
-validated Scenario), run_total_s (run_scenario without plots), master_s (the master's
-own wall time: stepping, exchange, observers), setup_and_outputs_s (run_total_s -
-master_s: FMU check, unit building, reference checks, summary), plots_s (the five PNGs),
-and the real-time factor of the master loop. Usage:
+Prints JSON (times in s, wall clock, medians of --repeat runs; the load average at start
+and end beside them). Four measurements:
 
-    .venv/bin/python bench/bench_run.py [--scenario FILE] [--end-time 5] [--repeat 3]
+1. ``end_to_end``: the real `cosim run SCENARIO --no-plots --no-progress` in a new
+   process per run (load, check, build, run, outputs), per track (--tracks band,chain;
+   ``--set units.chassis.track=...``), numba and FMU caches warm (one unmeasured run
+   first). ``real_time_factor`` = simulated time / that wall time; ``master`` the run's
+   own summary (master wall time and its real-time factor). ``plots_s``: the five PNGs of
+   one band run, timed apart.
+2. ``first_macro_step``: a new `cosim run` of a single macro step (end_time = one macro
+   step): the time from starting the process to the first macro step, plus one step and
+   writing its tiny outputs. ``startup_phases``: one fresh process timing its own
+   imports, scenario load, unit building and the units' setup/initialise.
+3. ``loop_vs_units`` (in this process, per track): the scenario run through
+   cosim.run.run_scenario with the units' steppers timed: ``chassis_step_s`` (the
+   chassis' do_step: PyBullet and the track), ``fmu_do_step_s`` (fmi2DoStep through the
+   FMI boundary) and ``fmu_physics_s`` (the circuit's own step inside the FMU, timed by
+   wrapping the physics module the FMU imported). ``loop_s`` is the master's loop
+   (RunResult.loop_time_s); ``ratio_loop_over_units`` = loop_s / (fmu_physics_s +
+   chassis_step_s) (issue 11's measure; 1.0 would be a master costing nothing),
+   ``ratio_loop_over_unit_steps`` uses fmu_do_step_s instead. The timers cost ~0.1 us
+   per call, included in the units' times.
+4. Options: --scenario (default scenarios/trapezoid.yaml), --end-time (default: the
+   scenario's), --set KEY=VALUE (passed to every run, e.g. master.macro_step_s=1e-3),
+   --skip e2e,first,loop.
+
+Usage: .venv/bin/python bench/bench_run.py [--tracks band,chain] [--repeat 3] [--end-time 20]
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+__all__ = ["main"]
+
+_COSIM = str(Path(sys.executable).with_name("cosim"))
+_PHASES_PROBE = r"""
+import json, sys, time
+t0 = time.perf_counter()
+from pathlib import Path
+import cosim.run as R
+from cosim.scenario import load_scenario
+t1 = time.perf_counter()
+sc = load_scenario(Path(sys.argv[1]))
+fmu = R.builtin_fmu_path()
+t2 = time.perf_counter()
+units = R.build_units(sc, fmu)
+t3 = time.perf_counter()
+h = units["hydraulics"]; h.setup(0.0); h.initialize()
+t4 = time.perf_counter()
+units["chassis"].setup(0.0); units["chassis"].initialize()
+t5 = time.perf_counter()
+for u in units.values():
+    u.terminate()
+print(json.dumps({"imports_s": t1 - t0, "scenario_load_s": t2 - t1, "units_build_s": t3 - t2,
+                  "fmu_setup_initialize_s": t4 - t3, "chassis_setup_initialize_s": t5 - t4}))
+"""
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "trapezoid.yaml")
-    ap.add_argument("--end-time", type=float, default=5.0)
-    ap.add_argument("--repeat", type=int, default=3)
-    args = ap.parse_args()
+def _sets(args: argparse.Namespace, extra: dict[str, str]) -> list[str]:
+    out: list[str] = []
+    for kv in list(args.set) + [f"{k}={v}" for k, v in extra.items()]:
+        out += ["--set", kv]
+    return out
 
-    from cosim.plots import plot_run
-    from cosim.run import TIMESERIES_FILE, builtin_fmu_path, run_scenario
+
+def _cosim_run(scenario: Path, sets: list[str]) -> tuple[float, dict]:
+    """Wall time (s) of one `cosim run` process and its summary.json."""
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "run"
+        t0 = time.perf_counter()
+        res = subprocess.run([_COSIM, "run", str(scenario), "--out", str(out), "--no-plots", "--no-progress", *sets],
+                             capture_output=True, text=True, cwd=ROOT)
+        wall = time.perf_counter() - t0
+        if res.returncode != 0:
+            raise RuntimeError(f"cosim run failed ({res.returncode}): {res.stderr[-2000:]}")
+        return wall, json.loads((out / "summary.json").read_text())
+
+
+def end_to_end(args: argparse.Namespace, track: str) -> dict:
+    sets = _sets(args, {"units.chassis.track": track} | ({"master.end_time_s": str(args.end_time)} if args.end_time else {}))
+    walls, masters, summ = [], [], {}
+    for _ in range(args.repeat):
+        w, summ = _cosim_run(args.scenario, sets)
+        walls.append(w)
+        masters.append(summ["wall_time_s"])
+    sim = summ["simulated_time_s"]
+    med = statistics.median(walls)
+    return {"wall_s_median": med, "wall_s_runs": walls, "simulated_s": sim, "real_time_factor": sim / med,
+            "master_wall_s_median": statistics.median(masters),
+            "real_time_factor_master": sim / statistics.median(masters),
+            "EF": summ.get("EF"), "breakdowns": len(summ.get("breakdowns") or [])}
+
+
+def first_macro_step(args: argparse.Namespace) -> dict:
     from cosim.scenario import load_scenario
 
-    builtin_fmu_path()  # a first build is not part of a run's cost
-    load, total, master, plots, rtf = [], [], [], [], []
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        sc = load_scenario(args.scenario).with_overrides({"master.end_time_s": args.end_time})
-        load.append(time.perf_counter() - t0)
+    h = load_scenario(args.scenario).master.macro_step_s
+    for kv in args.set:
+        if kv.startswith("master.macro_step_s="):
+            h = float(kv.split("=", 1)[1])
+    sets = _sets(args, {"master.end_time_s": repr(h)})
+    walls = [_cosim_run(args.scenario, sets)[0] for _ in range(args.repeat)]
+    res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(args.scenario)], capture_output=True, text=True,
+                         cwd=ROOT)
+    phases = json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0 else {"error": res.stderr[-1000:]}
+    return {"wall_s_median": statistics.median(walls), "wall_s_runs": walls, "startup_phases": phases}
+
+
+def _timed_stepper(unit, acc: list[float]) -> None:
+    make = unit.make_stepper
+    clock = time.perf_counter
+
+    def make_timed():
+        step = make()
+
+        def timed(t: float, h: float) -> None:
+            t0 = clock()
+            try:
+                step(t, h)
+            finally:
+                acc[0] += clock() - t0
+                acc[1] += 1
+
+        return timed
+
+    unit.make_stepper = make_timed
+
+
+def _physics_package(fmu_path: Path) -> str:
+    with zipfile.ZipFile(fmu_path) as z:
+        return json.loads(z.read("resources/manifest.json"))["physics_package"]
+
+
+def _time_fmu_physics(unit, pkg: str, acc: list[float]) -> None:
+    """After the FMU's setup (which imports its physics), wrap Circuit.step of that module."""
+    setup = unit.setup
+
+    def timed_setup(t0: float) -> None:
+        setup(t0)
+        mod = sys.modules[f"{pkg}.circuit"]
+        cls = mod.Circuit
+        step = cls.__dict__.get("_bench_untimed_step", cls.step)
+        cls._bench_untimed_step = step
+        clock = time.perf_counter
+
+        def timed(self, h: float) -> None:
+            t = clock()
+            try:
+                step(self, h)
+            finally:
+                acc[0] += clock() - t
+                acc[1] += 1
+
+        cls.step = timed
+
+    unit.setup = timed_setup
+
+
+def loop_vs_units(args: argparse.Namespace, track: str) -> dict:
+    from cosim.commands.run import apply_sets
+    from cosim.run import build_units, builtin_fmu_path, run_scenario
+    from cosim.scenario import load_scenario
+    from cosim.vendor_fmu import apply_capabilities
+
+    sets = list(args.set) + [f"units.chassis.track={track}"]
+    if args.end_time:
+        sets.append(f"master.end_time_s={args.end_time}")
+    sc = apply_sets(load_scenario(args.scenario), sets)
+    fmu_path = builtin_fmu_path()
+    sc = apply_capabilities(sc, fmu_path)
+    runs = []
+    for _ in range(args.repeat if track == "band" else 1):
+        units = build_units(sc, fmu_path)
+        ch, fmu_step, phys = [0.0, 0], [0.0, 0], [0.0, 0]
+        _timed_stepper(units["chassis"], ch)
+        _timed_stepper(units["hydraulics"], fmu_step)
+        _time_fmu_physics(units["hydraulics"], _physics_package(fmu_path), phys)
+        grab = _LoopTime()
         with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
-            s = run_scenario(sc, Path(d), plots=False)
-            total.append(time.perf_counter() - t0)
-            master.append(s.wall_time_s)
-            rtf.append(s.real_time_factor)
-            t0 = time.perf_counter()
-            plot_run(Path(d) / TIMESERIES_FILE, Path(d))
-            plots.append(time.perf_counter() - t0)
+            s = run_scenario(sc, Path(d), units=units, plots=False, observers=[grab])
         if s.status != "ok":
-            print(json.dumps({"error": f"run {s.status}: {s.message}"}))
-            return 1
-    med = statistics.median
-    print(json.dumps({
-        "scenario": str(args.scenario.relative_to(ROOT) if args.scenario.is_relative_to(ROOT) else args.scenario),
-        "end_time_s": args.end_time,
-        "macro_step_s": sc.master.macro_step_s,
-        "algorithm": sc.master.algorithm.type,
-        "repeat": args.repeat,
-        "load_s": med(load),
-        "run_total_s": med(total),
-        "master_s": med(master),
-        "setup_and_outputs_s": med(t - m for t, m in zip(total, master)),
-        "plots_s": med(plots),
-        "real_time_factor_master": med(rtf),
-        "master_us_per_macro_step": 1e6 * med(master) / round(args.end_time / sc.master.macro_step_s),
-    }, indent=2))
+            raise RuntimeError(f"run {s.status}: {s.message}")
+        runs.append({"loop_s": grab.loop_s, "wall_s": s.wall_time_s,
+                     "chassis_step_s": ch[0], "chassis_steps": ch[1], "fmu_do_step_s": fmu_step[0],
+                     "fmu_do_steps": fmu_step[1], "fmu_physics_s": phys[0], "fmu_physics_steps": phys[1],
+                     "simulated_s": s.simulated_time_s})
+    return _loop_summary(runs)
+
+
+class _LoopTime:
+    """Observer keeping the master's loop time (RunResult.loop_time_s) from finish()."""
+
+    loop_s = float("nan")
+
+    def needs(self, available: list[str]) -> list[str]:
+        return []
+
+    def start(self, info) -> None:
+        pass
+
+    def observe(self, n: int, t: float, row: list) -> None:
+        pass
+
+    def finish(self, result) -> None:
+        self.loop_s = result.loop_time_s
+
+
+def _loop_summary(runs: list[dict]) -> dict:
+    med = {k: statistics.median(r[k] for r in runs) for k in runs[0] if isinstance(runs[0][k], (int, float))}
+    units = med["fmu_physics_s"] + med["chassis_step_s"]
+    steps = med["fmu_do_step_s"] + med["chassis_step_s"]
+    med["ratio_loop_over_units"] = med["loop_s"] / units
+    med["ratio_loop_over_unit_steps"] = med["loop_s"] / steps
+    med["chassis_us_per_macro_step"] = 1e6 * med["chassis_step_s"] / max(med["chassis_steps"], 1)
+    med["fmu_physics_us_per_step"] = 1e6 * med["fmu_physics_s"] / max(med["fmu_physics_steps"], 1)
+    med["fmu_do_step_us"] = 1e6 * med["fmu_do_step_s"] / max(med["fmu_do_steps"], 1)
+    med["loop_us_per_macro_step"] = 1e6 * med["loop_s"] / max(med["chassis_steps"], 1)
+    med["real_time_factor_loop"] = med["simulated_s"] / med["loop_s"]
+    med["runs"] = len(runs)
+    return med
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "trapezoid.yaml")
+    ap.add_argument("--end-time", type=float, default=None, help="simulated time (s); default: the scenario's")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--tracks", default="band,chain")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--skip", default="", help="comma list of e2e, first, loop, plots")
+    args = ap.parse_args(argv)
+    args.scenario = args.scenario.resolve()
+    skip = set(filter(None, args.skip.split(",")))
+    tracks = [t for t in args.tracks.split(",") if t]
+
+    from cosim.run import builtin_fmu_path
+
+    builtin_fmu_path()  # a first build is not part of a run's cost
+    out: dict = {"scenario": str(args.scenario.relative_to(ROOT) if args.scenario.is_relative_to(ROOT) else args.scenario),
+                 "sets": args.set, "repeat": args.repeat, "cpu_count": os.cpu_count(),
+                 "load_average_1min_start": os.getloadavg()[0]}
+    # warm caches (numba, FMU extraction folders' physics copy, pyc) with one short run
+    _cosim_run(args.scenario, _sets(args, {"master.end_time_s": "0.01"}))
+    if "first" not in skip:
+        out["first_macro_step"] = first_macro_step(args)
+    if "e2e" not in skip:
+        out["end_to_end"] = {t: end_to_end(args, t) for t in tracks}
+    if "plots" not in skip:
+        out["plots_s"] = _plots(args)
+    if "loop" not in skip:
+        out["loop_vs_units"] = {t: loop_vs_units(args, t) for t in tracks}
+    out["load_average_1min_end"] = os.getloadavg()[0]
+    print(json.dumps(out, indent=2))
     return 0
+
+
+def _plots(args: argparse.Namespace) -> float:
+    from cosim.plots import plot_run
+
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "run"
+        sets = _sets(args, {"master.end_time_s": str(args.end_time)} if args.end_time else {})
+        subprocess.run([_COSIM, "run", str(args.scenario), "--out", str(out), "--no-plots", "--no-progress", *sets],
+                       capture_output=True, check=True, cwd=ROOT)
+        t0 = time.perf_counter()
+        plot_run(out / "timeseries.parquet", out)
+        return time.perf_counter() - t0
 
 
 if __name__ == "__main__":

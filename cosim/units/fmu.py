@@ -27,6 +27,7 @@ from __future__ import annotations
 import atexit
 import collections
 import ctypes
+import operator
 import os
 import shutil
 import tempfile
@@ -52,6 +53,8 @@ _TYPE_NAMES = {
     "Boolean": "Boolean",
 }
 
+# memoryview formats of the value arrays (make_getter)
+_VIEW_FORMAT = {ctypes.c_double: "d", ctypes.c_int: "i", ctypes.c_int32: "i", ctypes.c_bool: "?"}
 # realpath -> (mtime, unzip dir): one extraction per FMU file per process
 _EXTRACTED: dict[str, tuple[float, str]] = {}
 _TEMP_DIRS: list[str] = []
@@ -437,41 +440,49 @@ class FMUUnit(UnitBase):
             n = len(vrs)
             vr_arr = (ctypes.c_uint32 * n)(*vrs)
             val_arr = (ctype * n)()
-            calls.append((fname, self._raw(fname), vr_arr, ctypes.c_size_t(n), val_arr, positions, typ, nvals))
+            # values leave through a memoryview of the array: its tolist is ~0.6 us cheaper
+            # than a ctypes slice for 40 doubles; booleans become bool
+            view = memoryview(val_arr).cast("B").cast(_VIEW_FORMAT[ctype])
+            read = view.tolist if typ != "Boolean" else (lambda v=view: [bool(x) for x in v.tolist()])
+            calls.append((fname, self._raw(fname), vr_arr, ctypes.c_size_t(n), val_arr, positions, nvals, read))
         check = self._check
         c = self._cp
-        if len(calls) == 1 and calls[0][6] == "Real":
-            fname, fn, vr_arr, n, val_arr, _, _, nvals = calls[0]
+        if not calls:
+            return lambda: []
+        if len(calls) == 1:
+            fname, fn, vr_arr, n, val_arr, _, nvals, read = calls[0]
             if nvals:
-                def get_reals3() -> list[Value]:
+                def get_one3() -> list[Value]:
                     st = fn(c, vr_arr, n, val_arr, n)
                     if st:
                         check(fname, st)
-                    return val_arr[:]
+                    return read()
 
-                return get_reals3
+                return get_one3
 
-            def get_reals() -> list[Value]:
+            def get_one() -> list[Value]:
                 st = fn(c, vr_arr, n, val_arr)
                 if st:
                     check(fname, st)
-                return val_arr[:]
+                return read()
 
-            return get_reals
-        total = len(names)
+            return get_one
+        # several types: read each group, concatenate, then put the values back in the
+        # order of names with one C-level itemgetter (a per-value Python loop cost ~3 us)
+        order = [p for call in calls for p in call[5]]
+        perm = [0] * len(order)
+        for k, p in enumerate(order):
+            perm[p] = k
+        pick = operator.itemgetter(*perm)
 
         def get_mixed() -> list[Value]:
-            out: list[Value] = [None] * total  # type: ignore[list-item]
-            for fname, fn, vr_arr, n, val_arr, positions, typ, nvals in calls:
+            vals: list[Value] = []
+            for fname, fn, vr_arr, n, val_arr, _, nvals, read in calls:
                 st = fn(c, vr_arr, n, val_arr, n) if nvals else fn(c, vr_arr, n, val_arr)
                 if st:
                     check(fname, st)
-                vals = val_arr[:]
-                if typ == "Boolean":
-                    vals = [bool(v) for v in vals]
-                for p, v in zip(positions, vals):
-                    out[p] = v
-            return out
+                vals += read()
+            return list(pick(vals))
 
         return get_mixed
 

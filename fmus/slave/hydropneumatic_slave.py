@@ -64,10 +64,17 @@ class Hydropneumatic(_loader.CircuitAccess, Fmi2Slave):
             getter=self._precharge_volume))
         self._register_inputs()
         self._register_outputs()
-        self._index_real_inputs(_interface)
+        self._index_ports(_interface)
 
+    # bulk paths for inputs and outputs (CircuitAccess); anything else: pythonfmu's own
     def set_real(self, vrs, values):
-        self._set_inputs_fast(vrs, values, super().set_real)
+        self._set_inputs_fast(vrs, values, lambda v, x: Fmi2Slave.set_real(self, v, x))
+
+    def get_real(self, vrs):
+        return self._get_outputs_fast(vrs, "Real", lambda v: Fmi2Slave.get_real(self, v))
+
+    def get_integer(self, vrs):
+        return self._get_outputs_fast(vrs, "Integer", lambda v: Fmi2Slave.get_integer(self, v))
 
     def _register_inputs(self):
         for port in _interface.INPUTS:

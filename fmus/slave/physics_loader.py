@@ -12,6 +12,8 @@ import sys
 import threading
 from pathlib import Path
 
+import numpy as np
+
 __all__ = ["load", "CircuitAccess"]
 
 
@@ -54,8 +56,6 @@ def load(here: Path, manifest: dict):
     mods = tuple(importlib.import_module(f"{pkg}.{m}") for m in ("circuit", "layout", "interface"))
 
     def warm() -> None:
-        import numpy as np
-
         c = mods[0].Circuit(np.array([p["default"] for p in manifest["parameters"]]))
         c.initialize()
         c.step(1e-3)
@@ -96,23 +96,57 @@ class CircuitAccess:
     def _in_getter(self, idx, kind=float):
         return lambda: kind(self.circuit.inputs[idx])
 
-    def _index_real_inputs(self, interface):
-        """value reference -> input slot of each Real input, for _set_inputs_fast (after registration)."""
-        slot = {p.name: p.index for p in interface.INPUTS if p.kind != "Boolean"}
-        self._vr_in = {vr: slot[v.name] for vr, v in self.vars.items() if v.name in slot}
+    def _index_ports(self, interface):
+        """value reference -> slot of each Real input and of each output by kind ("Real",
+        "Integer"), for the bulk paths below (call after registering the variables)."""
+        ins = {p.name: p.index for p in interface.INPUTS if p.kind != "Boolean"}
+        outs = {p.name: (p.kind, p.index) for p in interface.OUTPUTS}
+        self._vr_slots = {"in": {vr: ins[v.name] for vr, v in self.vars.items() if v.name in ins}}
+        for kind in ("Real", "Integer"):
+            self._vr_slots[kind] = {vr: outs[v.name][1] for vr, v in self.vars.items()
+                                    if v.name in outs and outs[v.name][0] == kind}
+        self._slot_cache = {k: {} for k in self._vr_slots}
+
+    def _slots(self, vrs, table):
+        """Slot array for value references vrs if all are in table ("in", "Real", "Integer"), else None.
+        Cached per reference list (a host asks for the same lists every step), keyed by
+        length and ends and confirmed by one list comparison (cheaper than hashing it)."""
+        cache = self._slot_cache[table]
+        n = len(vrs)
+        if not n:
+            return None
+        hit = cache.get((n, vrs[0], vrs[-1]))
+        if hit is not None and hit[0] == vrs:
+            return hit[1]
+        slots = self._vr_slots[table]
+        if not all(vr in slots for vr in vrs):
+            return None
+        if len(cache) > 256:  # bounded: a host that asks for ever new lists
+            cache.clear()
+        idx = np.array([slots[vr] for vr in vrs], dtype=np.intp)
+        cache[(n, vrs[0], vrs[-1])] = (list(vrs), idx)
+        return idx
 
     def _set_inputs_fast(self, vrs, values, generic):
         """Real inputs straight into the circuit's input array: the generic path (a type check
         and a setter closure per value) was a third of an FMU step's host-side cost. Anything
         else (parameters, unknown references) takes the generic path with its checks."""
-        slots = self._vr_in
-        for vr in vrs:
-            if vr not in slots:
-                return generic(vrs, values)
-        inputs = self.circuit.inputs
-        for vr, value in zip(vrs, values):
-            inputs[slots[vr]] = value
+        idx = self._slots(vrs, "in")
+        if idx is None:
+            return generic(vrs, values)
+        self.circuit.inputs[idx] = values
         self.circuit._dirty = True
+
+    def _get_outputs_fast(self, vrs, kind, generic):
+        """Outputs of one kind ("Real" or "Integer") in one array read: pythonfmu's generic
+        getter (a type check, a getter closure and an outputs() call per value) was a third
+        of a coupled step's cost. Anything else (parameters, inputs) takes the generic path."""
+        idx = self._slots(vrs, kind)
+        if idx is None:
+            return generic(vrs)
+        vals = self.circuit.outputs()[idx]
+        # same values as the per-variable getters: float(v), or int(v) truncating
+        return vals.tolist() if kind == "Real" else vals.astype(np.int64).tolist()
 
     def _in_setter(self, idx):
         return lambda value: self.circuit.set_input(idx, float(value))
@@ -154,8 +188,6 @@ class CircuitAccess:
                 "initialized": self._initialized}
 
     def _set_fmu_state(self, state):
-        import numpy as np
-
         c = self.circuit
         c.par[:] = np.asarray(state["par"], dtype=np.float64)
         c.inputs[:] = np.asarray(state["inputs"], dtype=np.float64)

@@ -86,10 +86,16 @@ class Hydropneumatic3(_loader.CircuitAccess, Fmi3Slave):
                 self.register_variable(Float64(
                     port.name, causality=Fmi3Causality.output, variability=Fmi3Variability.continuous,
                     description=port.description, unit=port.unit or None, getter=self._out_getter(port.index)))
-        self._index_real_inputs(_interface)
+        self._index_ports(_interface)
 
     def set_float64(self, vrs, values):
         self._set_inputs_fast(vrs, values, super().set_float64)
+
+    def get_float64(self, vrs):
+        return self._get_outputs_fast(vrs, "Real", super().get_float64)
+
+    def get_int32(self, vrs):
+        return self._get_outputs_fast(vrs, "Integer", super().get_int32)
 
     # -- FMI life cycle -------------------------------------------------------------
     def exit_initialization_mode(self):

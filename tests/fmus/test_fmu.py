@@ -83,6 +83,38 @@ def test_fmu_equals_plain_physics(instance):
     assert np.array_equal(a, b)
 
 
+def test_bulk_reads_equal_the_plain_physics_outputs(instance):
+    """Every output read in one getReal/getInteger call (the slave's bulk path) equals the
+    plain physics' outputs array slot by slot; an input written with the bulk path reads
+    back exactly; a call mixing outputs with a parameter (pythonfmu's generic path) gives
+    the same values. Reference: fmus.physics.Circuit driven with the same inputs."""
+    from fmus.physics.interface import INPUTS, OUTPUTS
+
+    inst = instance().init()
+    c = Circuit(CircuitParameters().to_array())
+    c.initialize()
+    h = 1e-3
+    xs = [0.01 * (i + 1) for i in range(6)]
+    vs = [0.05 - 0.02 * i for i in range(6)]
+    for n in range(40):
+        inst.set(**dict(zip(CYL_X, xs)), **dict(zip(CYL_V, vs)))
+        inst.fmu.doStep(currentCommunicationPoint=n * h, communicationStepSize=h)
+        c.inputs[L.IN_X:L.IN_X + 6] = xs
+        c.inputs[L.IN_V:L.IN_V + 6] = vs
+        c.step(h)
+    ref = c.outputs()
+    reals = [p for p in OUTPUTS if p.kind == "Real"][::-1]  # any order, not the slots'
+    ints = [p for p in OUTPUTS if p.kind == "Integer"]
+    got = inst.fmu.getReal([inst.vr[p.name] for p in reals])
+    assert got == [float(ref[p.index]) for p in reals]
+    assert inst.fmu.getInteger([inst.vr[p.name] for p in ints]) == [int(ref[p.index]) for p in ints]
+    assert any(v != 0 for v in got)
+    mixed = inst.fmu.getReal([inst.vr[p.name] for p in reals] + [inst.vr["pipe_diameter"]])
+    assert mixed[:-1] == got and mixed[-1] == CircuitParameters().pipe_diameter
+    real_in = [p.name for p in INPUTS if p.kind == "Real"]
+    assert inst.real(*real_in[::-1]) == [float(c.inputs[p.index]) for p in INPUTS if p.kind == "Real"][::-1]
+
+
 def test_get_set_fmu_state_replays_bit_identically(instance):
     inst = instance().init()
     h = 1e-3
