@@ -32,15 +32,18 @@ the inputs start at static_cylinder_forces() (which hold it there) and tension.f
 from __future__ import annotations
 
 import math
+import operator
 import os
 import tempfile
 import weakref
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 import pybullet as pb
 
+from chassis.band_dynamics import OUT, P_LENGTH0, P_Z0, W_OUT, W_U, BandDynamics, fill_outputs
 from chassis.params import ChassisParameters
 from chassis.road import Road
 from chassis.track_band import BandGeometry, band_forces, convex_vertices
@@ -93,6 +96,9 @@ def _variables() -> list[Variable]:
 _VARIABLES = _variables()
 _INPUT_INDEX = {f"cylinder[{i}].force": i - 1 for i in range(1, 7)} | {"tension.force": 6}
 _OUTPUT_NAMES = frozenset(v.name for v in _VARIABLES if v.causality == "output")
+_OUT_INDEX = {n: k for k, n in enumerate(OUT)}
+if [v.name for v in _VARIABLES if v.causality == "output"] != OUT:  # one order for both
+    raise ImportError("chassis.band_dynamics.OUT does not list the chassis outputs in their order")
 
 
 class ChassisState:
@@ -114,9 +120,11 @@ class ChassisState:
 
 
 class TrackedChassis:
-    """In-plane tracked chassis (hull, six suspended wheels, band or chain track) in PyBullet.
+    """In-plane tracked chassis (hull, six suspended wheels, band or chain track).
 
-    params: ChassisParameters; road: Road; track: "band" (fast, no shoes) or "chain" (shoes).
+    params: ChassisParameters; road: Road; track: "band" (fast, no shoes) or "chain" (shoes,
+    PyBullet). The band's multibody runs in numba (chassis.band_dynamics) unless
+    params.band_integrator is "pybullet".
     """
 
     def __init__(self, *, params: ChassisParameters | None = None, road: Road | None = None,
@@ -128,6 +136,37 @@ class TrackedChassis:
         self.track = track
         p = self.params
         self._h = p.physics_step_s
+        self._closed = False
+        self._steps = 0
+        self._law: tuple | None = None  # (rate, k, c, x_ref, v_ref, t_start), arrays of 7
+        self._acc = [0.0, 0.0]
+        self._applied_sum = np.zeros(7)
+        self._dyn: BandDynamics | None = None
+        self._cid: int | None = None
+        if track == "band" and p.band_integrator == "numba":
+            self._impl: _BandNumba | _BandImpl | ChainImpl = _BandNumba(self)
+        else:
+            self._connect()
+            self._st = np.zeros(18)
+            self._u = np.zeros(7)
+            self._applied = np.zeros(7)
+            self._ctrl_joints = list(range(JOINT_Z, JOINT_WHEEL0 + 6))
+            self._read_joints = list(range(_N_HULL_JOINTS))
+            self._u[:] = [p.hull_mass_kg * p.gravity_m_per_s2 / 6.0] * 6 + [p.default_tension_force_n]
+            self._impl = _BandImpl(self) if track == "band" else ChainImpl(self)
+            self._read()
+        # the cylinder forces as a view of the inputs (cylinders 1..6, then tension)
+        self._f_cyl = self._u[:6]
+        self._z0 = self._st[1]
+        self._static_forces = _static_cylinder_forces(self)
+        self._u[:6] = self._static_forces
+        self._applied[:] = self._u
+        self._impl.started()
+        self._getters = self._make_getters()
+
+    def _connect(self) -> None:
+        """A PyBullet world with the hull URDF (the chain, and the band's reference integrator)."""
+        p = self.params
         self._cid = pb.connect(pb.DIRECT)
         cid = self._cid
         pb.setGravity(0, 0, -p.gravity_m_per_s2, physicsClientId=cid)
@@ -138,7 +177,7 @@ class TrackedChassis:
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="chassis_")
         try:
             with os.fdopen(fd, "w") as f:
-                f.write(hull_urdf(p, chain=(track == "chain")))
+                f.write(hull_urdf(p, chain=(self.track == "chain")))
             self._body = pb.loadURDF(path, useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE,
                                      physicsClientId=cid)
         finally:
@@ -150,25 +189,6 @@ class TrackedChassis:
             pb.changeDynamics(self._body, j, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               physicsClientId=cid)
         pb.changeDynamics(self._body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
-        self._inputs = [p.hull_mass_kg * p.gravity_m_per_s2 / 6.0] * 6 + [p.default_tension_force_n]
-        self._f_cyl = np.array(self._inputs[:6])
-        self._st = np.zeros(18)
-        self._steps = 0
-        self._law: tuple | None = None  # (rate, k, c, x_ref, v_ref, t_start), arrays of 7
-        self._applied = np.array(self._inputs, dtype=float)
-        self._applied_sum = np.zeros(7)
-        self._acc = [0.0, 0.0]
-        self._ctrl_joints = list(range(JOINT_Z, JOINT_WHEEL0 + 6))
-        self._read_joints = list(range(_N_HULL_JOINTS))
-        self._impl: _BandImpl | ChainImpl = _BandImpl(self) if track == "band" else ChainImpl(self)
-        self._read()
-        self._z0 = self._st[1]
-        self._static_forces = _static_cylinder_forces(self)
-        self._inputs[:6] = self._static_forces
-        self._f_cyl[:] = self._static_forces
-        self._applied[:] = self._inputs
-        self._getters = self._make_getters()
-        self._closed = False
 
     # ---------------------------------------------------------------- API
     def variables(self) -> list[Variable]:
@@ -184,9 +204,7 @@ class TrackedChassis:
         v = float(value)
         if not math.isfinite(v):
             raise ValueError(f"chassis input {name!r}: value {value!r} is not a finite number")
-        self._inputs[idx] = v
-        if idx < 6:
-            self._f_cyl[idx] = v
+        self._u[idx] = v
 
     def get_value(self, name: str) -> float:
         """Read an output (or an input's held value) by name."""
@@ -194,11 +212,56 @@ class TrackedChassis:
         if getter is None:
             idx = _INPUT_INDEX.get(name)
             if idx is not None:
-                return self._inputs[idx]
+                return float(self._u[idx])
             raise KeyError(f"chassis variable {name!r} does not exist; see TrackedChassis.variables()")
         return float(getter())
 
+    def output_reader(self, names: Sequence[str]) -> Callable[[], list[float]]:
+        """A callable returning the current values of ``names`` (outputs or inputs' held
+        values) as a new list: the bulk form of get_value for a caller reading the same
+        names every step (band in numba: one array read and one C-level pick)."""
+        names = list(names)
+        for n in names:
+            if n not in self._getters and n not in _INPUT_INDEX:
+                raise KeyError(f"chassis variable {n!r} does not exist; see TrackedChassis.variables()")
+        if not names:
+            return lambda: []
+        if self._dyn is not None:
+            work = self._dyn.work
+            idx = [W_U + _INPUT_INDEX[n] if n in _INPUT_INDEX else W_OUT + _OUT_INDEX[n] for n in names]
+            if len(idx) == 1:
+                k = idx[0]
+                return lambda: [float(work[k])]
+            pick = operator.itemgetter(*idx)
+            return lambda: list(pick(work.tolist()))
+        u = self._u
+        fns = [self._getters[n] if n in self._getters else (lambda k=_INPUT_INDEX[n]: u[k]) for n in names]
+        return lambda: [float(f()) for f in fns]
+
+    def input_writer(self, names: Sequence[str]) -> Callable[[Sequence[float]], None]:
+        """A callable setting the named inputs to a sequence of values in that order (the
+        bulk form of set_value: same checks, one array write)."""
+        names = list(names)
+        for n in names:
+            if n not in _INPUT_INDEX:
+                raise KeyError(f"chassis input {n!r} does not exist; inputs are {sorted(_INPUT_INDEX)}")
+        idx = np.array([_INPUT_INDEX[n] for n in names], dtype=np.intp)
+        u = self._u
+        isfinite = math.isfinite
+
+        def write(values: Sequence[float]) -> None:
+            if not isfinite(sum(values)):  # one check; find the culprit only when it fails
+                for n, v in zip(names, values):
+                    if not isfinite(float(v)):
+                        raise ValueError(f"chassis input {n!r}: value {v!r} is not a finite number")
+            u[idx] = values
+
+        return write
+
     def _make_getters(self) -> dict:
+        if self._dyn is not None:
+            out = self._dyn.out
+            return {n: (lambda k=k: out[k]) for k, n in enumerate(OUT)}
         st = self._st
         impl = self._impl
         g: dict = {}
@@ -226,6 +289,8 @@ class TrackedChassis:
         if not all(np.all(np.isfinite(a)) for a in arrs) or not math.isfinite(t_start):
             raise ValueError("set_force_law: every coefficient and reference must be a finite number")
         self._law = (*arrs, float(t_start))
+        if self._dyn is not None:
+            self._dyn.law[:] = arrs
 
     def clear_force_law(self) -> None:
         """Back to inputs held over each do_step."""
@@ -238,7 +303,7 @@ class TrackedChassis:
     def _law_forces(self, t_mid: float) -> tuple[np.ndarray, float]:
         # the force is held over the physics step: evaluate the law at its middle (the
         # displacement advanced by half a step at the current velocity), else a stiff
-        # displacement term lags by k v h / 2
+        # displacement term lags by k v h / 2 (chassis.band_dynamics does the same in numba)
         rate, k, c, xr, vr, t0 = self._law
         st = self._st
         tau = t_mid - t0
@@ -247,7 +312,7 @@ class TrackedChassis:
         f = self._f_cyl + rate[:6] * tau + k[:6] * (st[6:12] + half * v - xr[:6]) + c[:6] * (v - vr[:6])
         impl = self._impl
         vt = impl.tension_velocity()
-        ft = (self._inputs[6] + rate[6] * tau + k[6] * (impl.tension_displacement() + half * vt - xr[6])
+        ft = (self._u[6] + rate[6] * tau + k[6] * (impl.tension_displacement() + half * vt - xr[6])
               + c[6] * (vt - vr[6]))
         return f, ft
 
@@ -256,14 +321,18 @@ class TrackedChassis:
         n = int(round(h / self._h))
         if n < 1 or abs(n * self._h - h) > 1e-9 * max(1.0, h):
             raise ValueError(f"do_step: h={h} s must be a positive multiple of physics_step_s={self._h} s")
+        if self._dyn is not None:
+            law = self._law
+            self._dyn.step(n, self._h, t, law is not None, law[5] if law is not None else 0.0)
+            self._steps += n
+            return
         vz0 = self._st[4]
         w0 = self._st[5]
         step = self._impl.step
         if self._law is None:
             for _ in range(n):
-                step(self._f_cyl, self._inputs[6])
-            self._applied[:6] = self._f_cyl
-            self._applied[6] = self._inputs[6]
+                step(self._f_cyl, self._u[6])
+            self._applied[:] = self._u
         else:
             acc = self._applied_sum
             acc[:] = 0.0
@@ -289,7 +358,14 @@ class TrackedChassis:
         return list(self._static_forces)
 
     def wheel_centres_m(self) -> np.ndarray:
-        """World (x, z) of the six wheel centres (m), front first, as PyBullet has them."""
+        """World (x, z) of the six wheel centres (m), front first."""
+        if self._dyn is not None:
+            p = self.params
+            st = self._st
+            c, s = math.cos(st[2]), math.sin(st[2])
+            hx = np.array(p.wheel_x_m)
+            hz = p.wheel_centre_z_m + st[6:12]
+            return np.stack([st[0] + hx * c - hz * s, st[1] + hx * s + hz * c], axis=1)
         ls = pb.getLinkStates(self._body, list(range(JOINT_WHEEL0, JOINT_WHEEL0 + 6)), physicsClientId=self._cid)
         return np.array([[s[4][0], s[4][2]] for s in ls])
 
@@ -313,12 +389,15 @@ class TrackedChassis:
     def get_state(self) -> ChassisState:
         """Save the whole state (PyBullet world + held inputs + measured accelerations).
 
-        Band: the PyBullet world holds no contacts (the band's are computed here), so its
-        state is the joints' positions and velocities (3 us; pybullet.saveState costs
-        ~700 us, more than ten physics steps); replay stays bit-exact (tests/chassis).
-        Chain: pybullet.saveState (contacts and solver caches)."""
+        Band: the multibody holds no contacts (the band's are computed here), so its state
+        is the joints' positions and velocities (numba: the whole work vector, a copy;
+        PyBullet: 3 us, where pybullet.saveState costs ~700 us, more than ten physics
+        steps); replay stays bit-exact (tests/chassis). Chain: pybullet.saveState (contacts
+        and solver caches)."""
+        if self._dyn is not None:
+            return ChassisState(None, (self._dyn.work.copy(), self._steps, self._law), 0)
         impl = self._impl.save()  # before saveState: the chain drops its contact caches here
-        py = (self._st.copy(), list(self._inputs), list(self._acc), self._steps, impl, self._law,
+        py = (self._st.copy(), self._u.copy(), list(self._acc), self._steps, impl, self._law,
               self._applied.copy())
         if self.track == "band":
             js = pb.getJointStates(self._body, self._all_joints, physicsClientId=self._cid)
@@ -333,6 +412,14 @@ class TrackedChassis:
         if token.generation != self._impl.generation:
             raise ValueError("chain chassis: only the state saved or restored last can be restored "
                              "(save a new one with get_state)")
+        if self._dyn is not None:
+            work, steps, law = token.python_state
+            self._dyn.work[:] = work
+            self._steps = steps
+            self._law = law
+            if law is not None:
+                self._dyn.law[:] = law[:5]
+            return
         if token._sid is None:
             for j, (q, qd) in zip(self._all_joints, token.joints):
                 pb.resetJointState(self._body, j, q, qd, physicsClientId=self._cid)
@@ -342,8 +429,7 @@ class TrackedChassis:
         self._law = law
         self._applied[:] = applied
         self._st[:] = st
-        self._inputs = list(inputs)
-        self._f_cyl[:] = inputs[:6]
+        self._u[:] = inputs
         self._acc = list(acc)
         self._steps = steps
         if self._impl.restore(impl):
@@ -357,6 +443,8 @@ class TrackedChassis:
         """Disconnect from PyBullet (idempotent)."""
         if not self._closed:
             self._closed = True
+            if self._cid is None:
+                return
             try:
                 pb.disconnect(physicsClientId=self._cid)
             except pb.error:
@@ -390,7 +478,7 @@ def _static_cylinder_forces(ch: TrackedChassis) -> list[float]:
     idl = np.zeros(2)
     no_road_x = np.array([-1e3, 1e3])
     no_road_z = np.array([-1e2, -1e2])
-    band_forces(ch._st, np.zeros(6), p.band_tension_per_tension_force * ch._inputs[6], geo.top_weight,
+    band_forces(ch._st, np.zeros(6), p.band_tension_per_tension_force * ch._u[6], geo.top_weight,
                 geo.hx, geo.hz0,
                 geo.radius, geo.body, geo.lower_run, geo.ground_lever_z, no_road_x, no_road_z,
                 np.zeros(2, dtype=np.int64), 0.0, 0.0, 0.0, q, wf, idl)
@@ -405,8 +493,49 @@ def _remove_state(cid: int, sid: list[int]) -> None:
         pass
 
 
+def _band_start(p: ChassisParameters, geo: BandGeometry) -> tuple[float, float]:
+    """(hull z, wheel compression) of the band chassis at rest on flat road: every wheel at
+    static_compression_m, each contact sagging under its share of the weight."""
+    g = p.gravity_m_per_s2
+    wheel_load = (p.hull_mass_kg * g + geo.top_weight) / 6.0 + p.wheel_assembly_mass_kg * g
+    sag = wheel_load / p.band_contact_stiffness_n_per_m
+    q0 = p.static_compression_m
+    return -sag + geo.radius[0] - p.wheel_centre_z_m - q0, q0
+
+
+class _BandNumba:
+    """The band track with its multibody in numba (chassis.band_dynamics): the state and
+    every input and output live in one work vector, a do_step is one compiled call."""
+
+    generation = 0
+
+    def __init__(self, ch: TrackedChassis) -> None:
+        p = ch.params
+        geo = BandGeometry(p)
+        px, pz = ch.road.profile()
+        dyn = BandDynamics(p, geo, px, pz, convex_vertices(px, pz))
+        ch._dyn = dyn
+        ch._st, ch._u, ch._applied = dyn.st, dyn.u, dyn.applied
+        z0, q0 = _band_start(p, geo)
+        dyn.st[[0, 1, 2, 3, 4, 5]] = (0.0, z0, 0.0, p.speed_m_per_s, 0.0, 0.0)
+        dyn.st[6:12] = q0
+        dyn.u[:] = [p.hull_mass_kg * p.gravity_m_per_s2 / 6.0] * 6 + [p.default_tension_force_n]
+        band_forces(dyn.st, dyn.u[:6], p.band_tension_per_tension_force * max(dyn.u[6], 0.0), geo.top_weight,
+                    geo.hx, geo.hz0, geo.radius, geo.body, geo.lower_run, geo.ground_lever_z, dyn.road[0],
+                    dyn.road[1], dyn.ipar[2 * len(geo.hx):], p.band_contact_stiffness_n_per_m,
+                    p.band_contact_damping_ns_per_m, p.band_span_damping_ns_per_m, dyn.q, dyn.wf, dyn.idl)
+        dyn.set_references(z0, float(dyn.idl[0]))
+        self.dyn = dyn
+
+    def started(self) -> None:
+        """The outputs before the first step (accelerations zero)."""
+        d = self.dyn
+        fill_outputs(d.st, d.par[P_Z0], d.par[P_LENGTH0], 0.0, 0.0, d.wf, d.idl, d.out)
+
+
 class _BandImpl:
-    """Per-step work of the band track: penalty contacts and tension in numba, forces to PyBullet."""
+    """The band track on PyBullet's integrator (the reference for _BandNumba): penalty
+    contacts and tension in numba, forces to PyBullet, one stepSimulation per physics step."""
 
     def __init__(self, ch: TrackedChassis) -> None:
         p = ch.params
@@ -419,11 +548,7 @@ class _BandImpl:
         self.q = np.zeros(9)
         self.wf = np.zeros(6)
         self.idl = np.zeros(2)
-        g = p.gravity_m_per_s2
-        wheel_load = (p.hull_mass_kg * g + self.geo.top_weight) / 6.0 + p.wheel_assembly_mass_kg * g
-        sag = wheel_load / p.band_contact_stiffness_n_per_m
-        q0 = p.static_compression_m
-        z0 = -sag + self.geo.radius[0] - p.wheel_centre_z_m - q0
+        z0, q0 = _band_start(p, self.geo)
         ch._reset_hull(z0=z0, q0=q0, vx=p.speed_m_per_s)
         pb.setJointMotorControl2(ch._body, JOINT_X, pb.VELOCITY_CONTROL, targetVelocity=p.speed_m_per_s,
                                  force=p.drive_force_max_n, physicsClientId=ch._cid)
@@ -437,11 +562,14 @@ class _BandImpl:
         self._ctrl = ch._ctrl_joints
         self._torque = pb.TORQUE_CONTROL
 
+    def started(self) -> None:
+        pass
+
     def _forces(self) -> None:
         ch = self.ch
         p = ch.params
         g = self.geo
-        band_forces(ch._st, ch._f_cyl, p.band_tension_per_tension_force * max(ch._inputs[6], 0.0), g.top_weight,
+        band_forces(ch._st, ch._u[:6], p.band_tension_per_tension_force * max(ch._u[6], 0.0), g.top_weight,
                     g.hx, g.hz0, g.radius, g.body, g.lower_run, g.ground_lever_z, self.px, self.pz, self.convex,
                     p.band_contact_stiffness_n_per_m, p.band_contact_damping_ns_per_m, p.band_span_damping_ns_per_m,
                     self.q, self.wf, self.idl)

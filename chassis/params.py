@@ -96,6 +96,11 @@ class ChassisParameters(BaseModel):
         6000.0, ge=0, description="penalty damping of the band contact (~0.5 of critical for a 20 kg wheel)")
     band_span_damping_ns_per_m: float = Field(
         3000.0, ge=0, description="damping of a band span deflected by a road corner (kills span chatter)")
+    band_integrator: Literal["numba", "pybullet"] = Field(
+        "numba", description="what integrates the band chassis' multibody (hull x/z/pitch, six wheels): "
+        "'numba' (chassis.band_dynamics: the same semi-implicit Euler, speed motor and travel limits as "
+        "PyBullet's Featherstone solver, a whole do_step in one compiled call, ~20x faster; agrees with "
+        "PyBullet to ~1e-9 m over a 20 s traverse) or 'pybullet' (the reference). The chain is always PyBullet")
     band_tension_per_tension_force: float = Field(
         0.5, gt=0, description="band tension per newton of tension cylinder force: the idler is wrapped by "
         "~180 deg so both runs pull it, T = F / 2")

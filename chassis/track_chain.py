@@ -313,6 +313,9 @@ class ChainImpl:
         self._flush_contacts()  # fixes the colliders' order once (see _flush_contacts)
         self._read_all()
 
+    def started(self) -> None:
+        """Called once the chassis has set its start inputs (nothing to do for the chain)."""
+
     def _build_road(self) -> None:
         ch = self.ch
         cid = self.cid

@@ -87,18 +87,31 @@ class ChassisUnit(UnitBase):
         for n in names:
             if n not in self._vars:
                 raise self._fail("get", KeyError(n))
+        bulk = getattr(self.chassis, "output_reader", None)  # optional in the chassis API
+        if bulk is not None:
+            return bulk(names)
         gv = self.chassis.get_value
         return lambda: [gv(n) for n in names]
 
     def make_setter(self, names: Sequence[str]):
         pairs = list(names)
-        sv = self.chassis.set_value
         fail = self._fail
+        bulk = getattr(self.chassis, "input_writer", None)  # optional in the chassis API
+        if bulk is not None:
+            try:
+                write = bulk(pairs)
+            except KeyError as exc:
+                raise fail("set", exc) from exc
+        else:
+            sv = self.chassis.set_value
+
+            def write(values: Sequence[Value]) -> None:
+                for n, v in zip(pairs, values):
+                    sv(n, v)
 
         def setter(values: Sequence[Value]) -> None:
             try:
-                for n, v in zip(pairs, values):
-                    sv(n, v)
+                write(values)
             except (KeyError, ValueError, TypeError) as exc:
                 raise fail("set", exc) from exc
 

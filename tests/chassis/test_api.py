@@ -39,6 +39,32 @@ def test_bad_names_and_values_are_explained(make_chassis):
         TrackedChassis(track="rubber")
 
 
+@pytest.mark.parametrize("integrator", ["numba", "pybullet"])
+def test_bulk_reader_and_writer_equal_get_and_set_value(make_chassis, integrator):
+    """output_reader / input_writer (the unit's per-step fast paths) give what get_value /
+    set_value give, in the order asked, inputs' held values included; a non-finite value
+    is refused with the input's name and leaves the inputs as they were."""
+    ch = make_chassis(road=Road(kind="trapezoid", obstacle_start_m=1.9), band_integrator=integrator)
+    names = ARCH_OUTPUTS[::-1] + ["tension.force", "cylinder[3].force"]
+    read = ch.output_reader(names)
+    write = ch.input_writer(ARCH_INPUTS[::-1])
+    forces = ch.static_cylinder_forces()[::-1]
+    for s in range(300):
+        write([2 * ch.params.default_tension_force_n] + [f + 50.0 * (s % 7) for f in forces])
+        ch.do_step(s * 2e-3, 2e-3)
+    got = read()
+    assert got == pytest.approx([ch.get_value(n) for n in names], nan_ok=True)
+    assert got[-1] == forces[-3] + 50.0 * (299 % 7) and got[-2] == 2 * ch.params.default_tension_force_n
+    assert ch.get_value("hull.z") != 0.0 and ch.get_value("wheel[1].contact_force") > 0.0
+    with pytest.raises(ValueError, match="cylinder\\[2\\].force"):
+        write([1.0] * 5 + [float("inf"), 1.0])
+    assert ch.get_value("cylinder[2].force") == forces[-2] + 50.0 * (299 % 7)
+    with pytest.raises(KeyError, match="hull.zz"):
+        ch.output_reader(["hull.zz"])
+    with pytest.raises(KeyError, match="inputs are"):
+        ch.input_writer(["hull.z"])
+
+
 def test_time_is_counted_in_steps(make_chassis):
     """t = n h from an integer step counter (no accumulated float time)."""
     ch = make_chassis()
