@@ -4,7 +4,8 @@ Case: 20 s over the trapezoidal barrier (176 mm) at 1 km/h, 1 ms physics step, t
 suspension forces from a linear spring-damper computed in Python every step through the
 public API (get_value / set_value / do_step): F_i = F_static_i + k (x_i - x_static) + c v_i,
 k = 60 kN/m, c = 4 kN s/m (about the Table 1 gas spring's stiffness at static load).
-Reported (JSON on stdout): median real-time factors (simulated time / wall time, and
+The band runs twice: on its numba multibody (the default) and on PyBullet's integrator
+(band_integrator="pybullet", the reference). Reported (JSON on stdout): median real-time factors (simulated time / wall time, and
 simulated time / this process's CPU time, which is what one free core would give when the
 machine is shared; the load average is printed too) of several runs each, the per-step cost of reading six joint states and applying six forces (raw
 PyBullet calls and through the chassis API), and EF for band and chain on the same run.
@@ -60,9 +61,11 @@ def evaluation_function(ba: np.ndarray, bd: np.ndarray, aa: np.ndarray, pa: np.n
     return {"EF": sum(v * v for v in cf.values()), **cf}
 
 
-def traverse(track: str, *, t_end: float = T_END_S, record: bool = True) -> dict:
-    """One traverse; returns wall time, simulated time and (record=True) the four signals at 1 ms."""
-    ch = TrackedChassis(params=ChassisParameters(), road=Road(kind="trapezoid"), track=track)
+def traverse(track: str, *, t_end: float = T_END_S, record: bool = True, integrator: str = "numba") -> dict:
+    """One traverse; returns wall time, simulated time and (record=True) the four signals at 1 ms.
+
+    integrator: the band's (numba or pybullet, ChassisParameters.band_integrator)."""
+    ch = TrackedChassis(params=ChassisParameters(band_integrator=integrator), road=Road(kind="trapezoid"), track=track)
     p = ch.params
     h = p.physics_step_s
     n = int(round(t_end / h))
@@ -106,40 +109,53 @@ def ef_of(signals: np.ndarray, h: float, mean_over: int) -> dict[str, float]:
     return evaluation_function(s[win, 0], s[win, 1] - z_eq, s[win, 2], s[win, 3] - th_eq)
 
 
-def interface_cost(track: str, n: int = 20000, repeats: int = 3) -> dict[str, float]:
-    """Per-step cost (us, median of `repeats`, CPU time of this process) of reading six
-    suspension joint states and applying six forces: raw PyBullet calls, the same through
-    the chassis API (12 get_value + 6 set_value + the spring-damper arithmetic), and a
-    whole do_step of one physics step for comparison."""
-    ch = TrackedChassis(road=Road(kind="flat"), track=track)
-    body, cid = ch._body, ch._cid
-    joints = list(range(3, 9))
-    forces = [-f for f in ch.static_cylinder_forces()]
+def interface_cost(track: str, n: int = 20000, repeats: int = 3, integrator: str = "numba") -> dict[str, float]:
+    """Per-step cost (us, median of `repeats`, CPU time of this process) of the exchange and
+    of a physics step: the raw PyBullet calls that read six joint states and apply six forces
+    (PyBullet worlds only), the chassis API per value (12 get_value + 6 set_value + the
+    spring-damper arithmetic), the bulk paths a unit uses every macro step (output_reader of
+    all 27 outputs + input_writer of the 7 forces), and a whole do_step of one 1 ms physics step."""
+    ch = TrackedChassis(params=ChassisParameters(band_integrator=integrator), road=Road(kind="flat"), track=track)
     xs = [f"cylinder[{i}].displacement" for i in range(1, 7)]
     vs = [f"cylinder[{i}].velocity" for i in range(1, 7)]
     fs = [f"cylinder[{i}].force" for i in range(1, 7)]
     f0 = ch.static_cylinder_forces()
     get, put = ch.get_value, ch.set_value
-    raw, api, step = [], [], []
+    read = ch.output_reader([v.name for v in ch.variables() if v.causality == "output"])
+    write = ch.input_writer(fs + ["tension.force"])
+    u = f0 + [ch.params.default_tension_force_n]
+    raw, api, bulk, step = [], [], [], []
     m = n // 20 if track == "chain" else n // 2
     for _ in range(repeats):
-        t0 = time.process_time()
-        for _ in range(n):
-            pb.getJointStates(body, joints, physicsClientId=cid)
-            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
-        raw.append((time.process_time() - t0) / n * 1e6)
+        if ch._cid is not None:
+            body, cid = ch._body, ch._cid
+            joints = list(range(3, 9))
+            forces = [-f for f in f0]
+            t0 = time.process_time()
+            for _ in range(n):
+                pb.getJointStates(body, joints, physicsClientId=cid)
+                pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+            raw.append((time.process_time() - t0) / n * 1e6)
         t0 = time.process_time()
         for _ in range(n):
             for i in range(6):
                 put(fs[i], f0[i] + K_N_PER_M * get(xs[i]) + C_NS_PER_M * get(vs[i]))
         api.append((time.process_time() - t0) / n * 1e6)
         t0 = time.process_time()
+        for _ in range(n):
+            read()
+            write(u)
+        bulk.append((time.process_time() - t0) / n * 1e6)
+        t0 = time.process_time()
         for s in range(m):
             ch.do_step(s * 0.001, 0.001)
         step.append((time.process_time() - t0) / m * 1e6)
     ch.close()
-    return {"raw_pybullet_read6_apply6_us": statistics.median(raw),
-            "api_12_get_6_set_plus_spring_us": statistics.median(api), "do_step_us": statistics.median(step)}
+    out = {"api_12_get_6_set_plus_spring_us": statistics.median(api),
+           "bulk_read_27_write_7_us": statistics.median(bulk), "do_step_us": statistics.median(step)}
+    if raw:
+        out["raw_pybullet_read6_apply6_us"] = statistics.median(raw)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -155,14 +171,16 @@ def main(argv: list[str] | None = None) -> int:
     out: dict = {"case": "trapezoid 176 mm, 1 km/h, 1 ms physics step, spring-damper via the chassis API",
                  "t_end_s": t_end, "cpu_count": os.cpu_count()}
     band = [traverse("band", t_end=t_end, record=(i == 0)) for i in range(rb)]  # deterministic
+    band_pb = [traverse("band", t_end=t_end, record=False, integrator="pybullet") for i in range(rb)]
     chain = [traverse("chain", t_end=t_end, record=True) for i in range(rc)]
-    for name, runs, target in (("band", band, 20.0), ("chain", chain, 1.0)):
+    for name, runs, target in (("band", band, 20.0), ("band_pybullet", band_pb, 20.0), ("chain", chain, 1.0)):
         rtf = [r["sim_s"] / r["wall_s"] for r in runs]
         rtf_cpu = [r["sim_s"] / r["cpu_s"] for r in runs]
         out[name] = {"real_time_factor_median": statistics.median(rtf), "runs": rtf,
                      "real_time_factor_cpu_time_median": statistics.median(rtf_cpu), "runs_cpu_time": rtf_cpu,
                      "target": target}
     out["interface_cost_band"] = interface_cost("band")
+    out["interface_cost_band_pybullet"] = interface_cost("band", integrator="pybullet")
     out["interface_cost_chain"] = interface_cost("chain", n=5000)
     if not args.quick:
         for label, mean_over in (("ef_1ms", 1), ("ef_10ms_means", 10)):

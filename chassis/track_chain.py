@@ -383,6 +383,7 @@ class ChainImpl:
     def _read_all(self) -> None:
         js = pb.getJointStates(self.ch._body, self.ch._read_joints, physicsClientId=self.cid)
         self._js = js
+        self._contact_sums = None  # the contact outputs of this state, read on demand
         self.ch._st[_ST_INDEX] = [j[0] for j in js[:9]] + [j[1] for j in js[:9]]
 
     def step(self, f, f_tension: float) -> None:
@@ -397,9 +398,27 @@ class ChainImpl:
         self._read_all()
 
     # --- outputs --------------------------------------------------------------------
+    def _contacts(self) -> tuple[list[float], float]:
+        """(normal force sum per wheel, track tension) from one getContactPoints call for the
+        whole hull body (one call per wheel and one for the idler cost twice as much)."""
+        if self._contact_sums is None:
+            wheel = [0.0] * 6
+            fx = fz = 0.0
+            for c in pb.getContactPoints(bodyA=self.ch._body, physicsClientId=self.cid):
+                link = c[3]
+                if JOINT_WHEEL0 <= link < JOINT_WHEEL0 + 6:
+                    wheel[link - JOINT_WHEEL0] += c[9]
+                elif link == JOINT_IDLER:
+                    n = c[7]
+                    fx += c[9] * n[0]
+                    fz += c[9] * n[2]
+            # the idler: both runs leave it (wrapped by ~180 deg), so the resultant of the
+            # shoes' contact forces on it is twice the track tension
+            self._contact_sums = (wheel, 0.5 * math.hypot(fx, fz))
+        return self._contact_sums
+
     def wheel_contact_force(self, i: int) -> float:
-        pts = pb.getContactPoints(bodyA=self.ch._body, linkIndexA=JOINT_WHEEL0 + i, physicsClientId=self.cid)
-        return float(sum(c[9] for c in pts))
+        return self._contacts()[0][i]
 
     def tension_displacement(self) -> float:
         return self._js[JOINT_IDLER][0] - self.idler0
@@ -410,12 +429,7 @@ class ChainImpl:
     def track_tension(self) -> float:
         """Track tension (N) measured at the idler: the resultant of the shoes' contact forces on
         it over 2 (both runs leave the idler, wrapped by ~180 deg)."""
-        fx = fz = 0.0
-        for c in pb.getContactPoints(bodyA=self.ch._body, linkIndexA=JOINT_IDLER, physicsClientId=self.cid):
-            n = c[7]
-            fx += c[9] * n[0]
-            fz += c[9] * n[2]
-        return 0.5 * math.hypot(fx, fz)
+        return self._contacts()[1]
 
     def hinge_gaps(self) -> np.ndarray:
         """Gap (m) at each inter-segment hinge: distance between the two constraint pivots."""
@@ -464,6 +478,7 @@ class ChainImpl:
 
     def restore(self, s: tuple) -> bool:
         self._js = s[0]
+        self._contact_sums = None
         self._flush_contacts()
         return True
 

@@ -46,6 +46,36 @@ def test_chain_flat_run_holds_together(make_chassis):
     assert math.isnan(make_chassis(track="band").get_value("track.tension"))
 
 
+def test_chain_wheel_loads_balance_the_cylinders(make_chassis):
+    """At rest on flat ground (a stiff, critically damped spring suspension, 1.5 s to settle,
+    then 0.4 s averaged) each wheel's contact force output carries what Newton says its
+    prismatic joint needs: cylinder force + wheel weight, within 2 % on the inner wheels
+    2-5, whose shoe contacts are horizontal; the end wheels, where the chain bends up
+    towards idler and sprocket, see tilted normals: their force is at least that load and
+    within 8 % of it. Checks the contact outputs against the forces the test applied."""
+    ch = make_chassis(track="chain")
+    p = ch.params
+    f0 = ch.static_cylinder_forces()
+    x0 = p.static_compression_m
+    k = 150e3
+    c = 2.0 * math.sqrt(k * p.hull_mass_kg / 6)
+    h = p.physics_step_s
+    loads, forces = np.zeros(6), np.zeros(6)
+    for s in range(1900):
+        f = [f0[i] + k * (ch.get_value(f"cylinder[{i + 1}].displacement") - x0)
+             + c * ch.get_value(f"cylinder[{i + 1}].velocity") for i in range(6)]
+        for i in range(6):
+            ch.set_value(f"cylinder[{i + 1}].force", f[i])
+        ch.do_step(s * h, h)
+        if s >= 1500:
+            loads += [ch.get_value(f"wheel[{i}].contact_force") for i in range(1, 7)]
+            forces += f
+    need = forces / 400 + p.wheel_assembly_mass_kg * 9.81
+    ratio = loads / 400 / need
+    assert np.all(np.abs(ratio[1:5] - 1.0) < 0.02), ratio
+    assert np.all((ratio[[0, 5]] >= 1.0) & (ratio[[0, 5]] < 1.08)), ratio
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["trapezoid", "step"])
 def test_chain_traverse_20s(make_chassis, kind):
