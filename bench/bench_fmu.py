@@ -2,7 +2,8 @@
 
 Measures (CPU time per 1 ms macro step, median over rounds, sine excitation on all six
 cylinders): the plain physics kernel, the physics through its Python wrapper, the FMU
-through fmpy (12 reals in, doStep, 6 reals out), and the cost of instantiating the FMU
+through fmpy (12 reals in, doStep, 6 reals out), the FMU through cosim.units.fmu as the
+master drives it (14 inputs set, doStep, every output read: the slaves' bulk paths), and the cost of instantiating the FMU
 (first in a process with numba's cache warm, later ones, and a cold numba cache in a
 fresh process). Usage: python bench/bench_fmu.py [--fmu PATH] [--rounds N]
 """
@@ -105,6 +106,45 @@ def bench_fmu(fmu_path, rounds):
     return statistics.median(per_step), inst_times[0], statistics.median(inst_times[1:]) if rounds > 1 else None
 
 
+def bench_unit(fmu_path, rounds):
+    """Per step through cosim.units.fmu (the master's path): the compiled setter of the 14
+    Real inputs, the stepper, and the getter of every output (46 Real + 6 Integer, what a
+    run records); also each call alone. CPU time, medians over rounds (us)."""
+    from cosim.units.fmu import FMUUnit
+
+    u = FMUUnit(fmu_path, name="bench")
+    u.setup(0.0)
+    u.initialize()
+    vi = u.variables()
+    outs = [n for n, v in vi.items() if v.causality == "output"]
+    ins = [n for n, v in vi.items() if v.causality == "input" and v.type == "Real"]
+    get, put, step = u.make_getter(outs), u.make_setter(ins), u.make_stepper()
+    hist = [(xs + vs + [0.0, 0.0]) for xs, vs in (_inputs(n) for n in range(STEPS))]
+    order = [f"cylinder[{i}].displacement" for i in range(1, 7)] + [f"cylinder[{i}].velocity" for i in range(1, 7)]
+    perm = [order.index(n) if n in order else 12 + ["tension.displacement", "tension.velocity"].index(n) for n in ins]
+    hist = [[vals[k] for k in perm] for vals in hist]
+    full, g_only, s_only = [], [], []
+    for _ in range(rounds):
+        t0 = time.process_time()
+        for n, vals in enumerate(hist):
+            put(vals)
+            step(n * H, H)
+            get()
+        full.append((time.process_time() - t0) / STEPS)
+        t0 = time.process_time()
+        for _ in range(STEPS):
+            get()
+        g_only.append((time.process_time() - t0) / STEPS)
+        t0 = time.process_time()
+        for vals in hist:
+            put(vals)
+        s_only.append((time.process_time() - t0) / STEPS)
+    u.terminate()
+    med = statistics.median
+    return {"unit_set14_step_get_all_us": med(full) * 1e6, "unit_get_all_outputs_us": med(g_only) * 1e6,
+            "unit_set_14_inputs_us": med(s_only) * 1e6, "outputs_read": len(outs)}
+
+
 def bench_cold_instantiate(fmu_path):
     """Instantiate + first step in a fresh process with an empty numba cache (compiles)."""
     code = (
@@ -137,6 +177,7 @@ def main(argv=None):
         fmu_path = build_fmu(Path(tempfile.mkdtemp(prefix="bench_build_")))
     kernel, wrapper, newton = bench_physics(args.rounds)
     fmu_step, first_inst, later_inst = bench_fmu(fmu_path, args.rounds)
+    unit = bench_unit(fmu_path, args.rounds)
     cold = bench_cold_instantiate(fmu_path)
     result = {
         "macro_step_s": H,
@@ -145,6 +186,7 @@ def main(argv=None):
         "newton_iterations_per_step": float(newton),
         "fmu_us_per_step": fmu_step * 1e6,
         "fmu_over_physics_ratio": fmu_step / kernel,
+        **unit,
         "instantiate_first_in_process_s": first_inst,
         "instantiate_later_s": later_inst,
         "instantiate_fresh_process": cold,

@@ -21,7 +21,8 @@ and end beside them). Four measurements:
    (RunResult.loop_time_s); ``ratio_loop_over_units`` = loop_s / (fmu_physics_s +
    chassis_step_s) (issue 11's measure; 1.0 would be a master costing nothing),
    ``ratio_loop_over_unit_steps`` uses fmu_do_step_s instead. The timers cost ~0.1 us
-   per call, included in the units' times.
+   per call, included in the units' times. ``--clock cpu`` times the loop and the units in
+   process CPU time instead (steadier when other jobs load the machine).
 4. Options: --scenario (default scenarios/trapezoid.yaml), --end-time (default: the
    scenario's), --set KEY=VALUE (passed to every run, e.g. master.macro_step_s=1e-3),
    --skip e2e,first,loop.
@@ -120,9 +121,8 @@ def first_macro_step(args: argparse.Namespace) -> dict:
     return {"wall_s_median": statistics.median(walls), "wall_s_runs": walls, "startup_phases": phases}
 
 
-def _timed_stepper(unit, acc: list[float]) -> None:
+def _timed_stepper(unit, acc: list[float], clock) -> None:
     make = unit.make_stepper
-    clock = time.perf_counter
 
     def make_timed():
         step = make()
@@ -145,7 +145,7 @@ def _physics_package(fmu_path: Path) -> str:
         return json.loads(z.read("resources/manifest.json"))["physics_package"]
 
 
-def _time_fmu_physics(unit, pkg: str, acc: list[float]) -> None:
+def _time_fmu_physics(unit, pkg: str, acc: list[float], clock) -> None:
     """After the FMU's setup (which imports its physics), wrap Circuit.step of that module."""
     setup = unit.setup
 
@@ -155,7 +155,6 @@ def _time_fmu_physics(unit, pkg: str, acc: list[float]) -> None:
         cls = mod.Circuit
         step = cls.__dict__.get("_bench_untimed_step", cls.step)
         cls._bench_untimed_step = step
-        clock = time.perf_counter
 
         def timed(self, h: float) -> None:
             t = clock()
@@ -186,15 +185,16 @@ def loop_vs_units(args: argparse.Namespace, track: str) -> dict:
     for _ in range(args.repeat if track == "band" else 1):
         units = build_units(sc, fmu_path)
         ch, fmu_step, phys = [0.0, 0], [0.0, 0], [0.0, 0]
-        _timed_stepper(units["chassis"], ch)
-        _timed_stepper(units["hydraulics"], fmu_step)
-        _time_fmu_physics(units["hydraulics"], _physics_package(fmu_path), phys)
+        clock = time.process_time if args.clock == "cpu" else time.perf_counter
+        _timed_stepper(units["chassis"], ch, clock)
+        _timed_stepper(units["hydraulics"], fmu_step, clock)
+        _time_fmu_physics(units["hydraulics"], _physics_package(fmu_path), phys, clock)
         grab = _LoopTime()
         with tempfile.TemporaryDirectory() as d:
             s = run_scenario(sc, Path(d), units=units, plots=False, observers=[grab])
         if s.status != "ok":
             raise RuntimeError(f"run {s.status}: {s.message}")
-        runs.append({"loop_s": grab.loop_s, "wall_s": s.wall_time_s,
+        runs.append({"loop_s": grab.loop_cpu_s if args.clock == "cpu" else grab.loop_s, "wall_s": s.wall_time_s,
                      "chassis_step_s": ch[0], "chassis_steps": ch[1], "fmu_do_step_s": fmu_step[0],
                      "fmu_do_steps": fmu_step[1], "fmu_physics_s": phys[0], "fmu_physics_steps": phys[1],
                      "simulated_s": s.simulated_time_s})
@@ -204,7 +204,7 @@ def loop_vs_units(args: argparse.Namespace, track: str) -> dict:
 class _LoopTime:
     """Observer keeping the master's loop time (RunResult.loop_time_s) from finish()."""
 
-    loop_s = float("nan")
+    loop_s = loop_cpu_s = float("nan")
 
     def needs(self, available: list[str]) -> list[str]:
         return []
@@ -217,6 +217,7 @@ class _LoopTime:
 
     def finish(self, result) -> None:
         self.loop_s = result.loop_time_s
+        self.loop_cpu_s = result.loop_cpu_s
 
 
 def _loop_summary(runs: list[dict]) -> dict:
@@ -242,6 +243,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tracks", default="band,chain")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--skip", default="", help="comma list of e2e, first, loop, plots")
+    ap.add_argument("--clock", choices=["wall", "cpu"], default="wall",
+                    help="loop_vs_units timed in wall time or in this process's CPU time (steadier on a loaded machine)")
     args = ap.parse_args(argv)
     args.scenario = args.scenario.resolve()
     skip = set(filter(None, args.skip.split(",")))
@@ -251,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
 
     builtin_fmu_path()  # a first build is not part of a run's cost
     out: dict = {"scenario": str(args.scenario.relative_to(ROOT) if args.scenario.is_relative_to(ROOT) else args.scenario),
-                 "sets": args.set, "repeat": args.repeat, "cpu_count": os.cpu_count(),
+                 "sets": args.set, "repeat": args.repeat, "clock_loop_vs_units": args.clock, "cpu_count": os.cpu_count(),
                  "load_average_1min_start": os.getloadavg()[0]}
     # warm caches (numba, FMU extraction folders' physics copy, pyc) with one short run
     _cosim_run(args.scenario, _sets(args, {"master.end_time_s": "0.01"}))

@@ -112,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="scenario override for every run (VALUE is YAML), e.g. units.chassis.track=chain")
     ap.add_argument("--settings", nargs="+", required=True)
     ap.add_argument("--reference-from", type=Path, default=None,
-                    help="a previous output of this script: its reference run is reused (same scenario and end time)")
+                    help="a previous output of this script: its reference run is reused (same scenario, end time "
+                    "and model overrides; master.* overrides may differ)")
     args = ap.parse_args(argv)
 
     from cosim.run import builtin_fmu_path
@@ -129,8 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     if args.reference_from is not None:
         prev = json.loads(args.reference_from.read_text())
+        model = sorted(kv for kv in args.set if not kv.startswith("master."))  # coupling settings may differ
         if (prev["end_time_s"] != sc.master.end_time_s or Path(prev["scenario"]).name != args.scenario.name
-                or prev.get("sets", []) != args.set):
+                or sorted(kv for kv in prev.get("sets", []) if not kv.startswith("master.")) != model):
             raise SystemExit(f"--reference-from {args.reference_from}: another scenario or end time")
         runs.append(prev["runs"][0])
     for s in settings:

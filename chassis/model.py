@@ -1,4 +1,9 @@
-"""TrackedChassis: the in-plane tracked chassis in PyBullet behind the API of docs/architecture.md.
+"""TrackedChassis: the in-plane tracked chassis behind the API of docs/architecture.md.
+
+Band track: its multibody (hull x/z/pitch, six wheels) integrated in numba by
+chassis.band_dynamics, the same scheme as PyBullet's (band_integrator="pybullet" runs it
+on PyBullet instead: the reference, tests/chassis/test_band_dynamics.py); a do_step is
+one compiled call. Chain track: PyBullet (shoes, hinges, sprocket, idler).
 
 Frames: world x forward, z up; the hull centre of mass starts at x = 0 above flat road at
 rest in static equilibrium. Outputs: `hull.z` is measured from that initial static
@@ -9,7 +14,7 @@ zero at the gas pre-charge volume; `cylinder[i].force` (input) is compression po
 Cylinders 1..6 from the front. Units SI.
 
 Inputs are held between steps and applied at every physics step (PyBullet clears joint
-forces after each stepSimulation). Accelerations (`hull.az`, `hull.pitch_acc`) are measured
+forces after each stepSimulation; the numba band applies them the same way). Accelerations (`hull.az`, `hull.pitch_acc`) are measured
 as the velocity change the integrator made over the last do_step divided by its length:
 PyBullet integrates semi-implicitly (v_{n+1} = v_n + h a_n), so dv/h is exactly the
 acceleration it applied (forces, contacts and constraints), not a noisy derivative of

@@ -55,6 +55,8 @@ _TYPE_NAMES = {
 
 # memoryview formats of the value arrays (make_getter)
 _VIEW_FORMAT = {ctypes.c_double: "d", ctypes.c_int: "i", ctypes.c_int32: "i", ctypes.c_bool: "?"}
+# (realpath, mtime_ns, size) -> parsed model description (read-only by every user)
+_MODEL_DESCRIPTIONS: dict[tuple[str, int, int], Any] = {}
 # realpath -> (mtime, unzip dir): one extraction per FMU file per process
 _EXTRACTED: dict[str, tuple[float, str]] = {}
 _TEMP_DIRS: list[str] = []
@@ -118,14 +120,23 @@ def _extract(path: Path) -> str:
 
 
 def _read_md(path: Path):
+    """The FMU's model description, parsed once per file version per process (a run reads
+    it for the scenario check, the mapping and the unit; each parse costs ~10-30 ms)."""
     from fmpy import read_model_description
 
     if not path.is_file():
         raise FMUError(f"{path}: FMU file not found", path=str(path))
+    st = path.stat()
+    key = (os.path.realpath(path), st.st_mtime_ns, st.st_size)
+    md = _MODEL_DESCRIPTIONS.get(key)
+    if md is not None:
+        return md
     try:
-        return read_model_description(str(path), validate=False)
+        md = read_model_description(str(path), validate=False)
     except Exception as exc:  # noqa: BLE001
         raise FMUError(f"{path}: not a readable FMU ({exc})", path=str(path)) from None
+    _MODEL_DESCRIPTIONS[key] = md
+    return md
 
 
 def _variable_infos(md) -> tuple[dict[str, VariableInfo], dict[str, tuple[str, int]]]:
