@@ -106,26 +106,30 @@ class CircuitAccess:
             self._vr_slots[kind] = {vr: outs[v.name][1] for vr, v in self.vars.items()
                                     if v.name in outs and outs[v.name][0] == kind}
         self._slot_cache = {k: {} for k in self._vr_slots}
+        self._slot_last = {k: (None, None) for k in self._vr_slots}
 
     def _slots(self, vrs, table):
         """Slot array for value references vrs if all are in table ("in", "Real", "Integer"), else None.
-        Cached per reference list (a host asks for the same lists every step), keyed by
-        length and ends and confirmed by one list comparison (cheaper than hashing it)."""
+        Cached per reference list (a host asks for the same lists every step): the list
+        asked for last is checked first (one list comparison), then a cache keyed by
+        length and ends (cheaper than hashing the list)."""
+        last = self._slot_last[table]
+        if vrs == last[0]:
+            return last[1]
         cache = self._slot_cache[table]
         n = len(vrs)
         if not n:
             return None
         hit = cache.get((n, vrs[0], vrs[-1]))
-        if hit is not None and hit[0] == vrs:
-            return hit[1]
-        slots = self._vr_slots[table]
-        if not all(vr in slots for vr in vrs):
-            return None
-        if len(cache) > 256:  # bounded: a host that asks for ever new lists
-            cache.clear()
-        idx = np.array([slots[vr] for vr in vrs], dtype=np.intp)
-        cache[(n, vrs[0], vrs[-1])] = (list(vrs), idx)
-        return idx
+        if hit is None or hit[0] != vrs:
+            slots = self._vr_slots[table]
+            if not all(vr in slots for vr in vrs):
+                return None
+            if len(cache) > 256:  # bounded: a host that asks for ever new lists
+                cache.clear()
+            hit = cache[(n, vrs[0], vrs[-1])] = (list(vrs), np.array([slots[vr] for vr in vrs], dtype=np.intp))
+        self._slot_last[table] = hit
+        return hit[1]
 
     def _set_inputs_fast(self, vrs, values, generic):
         """Real inputs straight into the circuit's input array: the generic path (a type check
