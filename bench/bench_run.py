@@ -1,7 +1,7 @@
 """Cost of `cosim run` end to end, its start-up, and the master loop against the units' own stepping.
 
 Prints JSON (times in s, wall clock, medians of --repeat runs; the load average at start
-and end beside them). Four measurements:
+and end beside them). Measurements:
 
 1. ``end_to_end``: the real `cosim run SCENARIO --no-plots --no-progress` in a new
    process per run (load, check, build, run, outputs), per track (--tracks band,chain;
@@ -13,21 +13,25 @@ and end beside them). Four measurements:
    step): the time from starting the process to the first macro step, plus one step and
    writing its tiny outputs. ``startup_phases``: one fresh process timing its own
    imports, scenario load, unit building and the units' setup/initialise.
-3. ``loop_vs_units`` (in this process, per track): the scenario run through
+3. ``loop_vs_units`` (per track, in a fresh process): the scenario run through
    cosim.run.run_scenario with the units' steppers timed: ``chassis_step_s`` (the
-   chassis' do_step: PyBullet and the track), ``fmu_do_step_s`` (fmi2DoStep through the
-   FMI boundary) and ``fmu_physics_s`` (the circuit's own step inside the FMU, timed by
-   wrapping the physics module the FMU imported). ``loop_s`` is the master's loop
-   (RunResult.loop_time_s); ``ratio_loop_over_units`` = loop_s / (fmu_physics_s +
-   chassis_step_s) (issue 11's measure; 1.0 would be a master costing nothing),
-   ``ratio_loop_over_unit_steps`` uses fmu_do_step_s instead. The timers cost ~0.1 us
-   per call, included in the units' times. ``--clock cpu`` times the loop and the units in
-   process CPU time instead (steadier when other jobs load the machine).
-4. Options: --scenario (default scenarios/trapezoid.yaml), --end-time (default: the
-   scenario's), --set KEY=VALUE (passed to every run, e.g. master.macro_step_s=1e-3),
-   --skip e2e,first,loop.
+   chassis' do_step), ``fmu_do_step_s`` (fmi2DoStep through the FMI boundary) and
+   ``fmu_physics_s`` (the circuit's own step inside the FMU, timed by wrapping the physics
+   module the FMU imported). ``loop_s`` is the master's loop (RunResult.loop_time_s);
+   ``ratio_loop_over_units`` = loop_s / (fmu_physics_s + chassis_step_s) (issue 11's
+   measure; 1.0 would be a master costing nothing), ``ratio_loop_over_unit_steps`` uses
+   fmu_do_step_s instead. The timers cost ~0.1 us per call, included in the units'
+   times. ``--clock cpu`` times the loop and the units in process CPU time instead
+   (steadier when other jobs load the machine).
 
-Usage: .venv/bin/python bench/bench_run.py [--tracks band,chain] [--repeat 3] [--end-time 20]
+--baseline DIR: every measurement also runs on another checkout of the project with this
+venv (e.g. the commit before a change: ``git archive C | tar -x -C DIR``), alternating
+with this one run by run so both see the same machine load; the output then has
+``this``, ``baseline`` and ``ratio`` (this / baseline of each median). Other options:
+--scenario (default scenarios/trapezoid.yaml), --end-time (default: the scenario's),
+--set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,plots.
+
+Usage: .venv/bin/python bench/bench_run.py [--tracks band,chain] [--repeat 3] [--baseline DIR]
 """
 from __future__ import annotations
 
@@ -43,7 +47,8 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+if __name__ == "__main__" and "--in-process-loop" in sys.argv:  # measured code first on the path
+    sys.path.insert(0, sys.argv[sys.argv.index("--code") + 1] if "--code" in sys.argv else str(ROOT))
 
 __all__ = ["main"]
 
@@ -71,6 +76,11 @@ print(json.dumps({"imports_s": t1 - t0, "scenario_load_s": t2 - t1, "units_build
 """
 
 
+def _env(code: Path) -> dict:
+    """Environment of a process running checkout `code` with this venv."""
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(code)] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
+
+
 def _sets(args: argparse.Namespace, extra: dict[str, str]) -> list[str]:
     out: list[str] = []
     for kv in list(args.set) + [f"{k}={v}" for k, v in extra.items()]:
@@ -78,35 +88,45 @@ def _sets(args: argparse.Namespace, extra: dict[str, str]) -> list[str]:
     return out
 
 
-def _cosim_run(scenario: Path, sets: list[str]) -> tuple[float, dict]:
-    """Wall time (s) of one `cosim run` process and its summary.json."""
+def _cosim_run(code: Path, scenario: Path, sets: list[str], out_dir: Path | None = None) -> tuple[float, dict]:
+    """Wall time (s) of one `cosim run` process of checkout `code` and its summary.json."""
     with tempfile.TemporaryDirectory() as d:
-        out = Path(d) / "run"
+        out = out_dir or Path(d) / "run"
         t0 = time.perf_counter()
         res = subprocess.run([_COSIM, "run", str(scenario), "--out", str(out), "--no-plots", "--no-progress", *sets],
-                             capture_output=True, text=True, cwd=ROOT)
+                             capture_output=True, text=True, cwd=code, env=_env(code))
         wall = time.perf_counter() - t0
         if res.returncode != 0:
             raise RuntimeError(f"cosim run failed ({res.returncode}): {res.stderr[-2000:]}")
         return wall, json.loads((out / "summary.json").read_text())
 
 
-def end_to_end(args: argparse.Namespace, track: str) -> dict:
+def _alternate(codes: list[Path], repeat: int, one) -> list[list]:
+    """one(code) for each code, repeat times, alternating; the results per code."""
+    got: list[list] = [[] for _ in codes]
+    for _ in range(repeat):
+        for k, code in enumerate(codes):
+            got[k].append(one(code))
+    return got
+
+
+def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:
     sets = _sets(args, {"units.chassis.track": track} | ({"master.end_time_s": str(args.end_time)} if args.end_time else {}))
-    walls, masters, summ = [], [], {}
-    for _ in range(args.repeat):
-        w, summ = _cosim_run(args.scenario, sets)
-        walls.append(w)
-        masters.append(summ["wall_time_s"])
-    sim = summ["simulated_time_s"]
-    med = statistics.median(walls)
-    return {"wall_s_median": med, "wall_s_runs": walls, "simulated_s": sim, "real_time_factor": sim / med,
-            "master_wall_s_median": statistics.median(masters),
-            "real_time_factor_master": sim / statistics.median(masters),
-            "EF": summ.get("EF"), "breakdowns": len(summ.get("breakdowns") or [])}
+    out = []
+    for runs in _alternate(codes, args.repeat, lambda code: _cosim_run(code, args.scenario, sets)):
+        walls = [w for w, _ in runs]
+        masters = [s["wall_time_s"] for _, s in runs]
+        summ = runs[-1][1]
+        sim = summ["simulated_time_s"]
+        med = statistics.median(walls)
+        out.append({"wall_s_median": med, "wall_s_runs": walls, "simulated_s": sim, "real_time_factor": sim / med,
+                    "master_wall_s_median": statistics.median(masters),
+                    "real_time_factor_master": sim / statistics.median(masters),
+                    "EF": summ.get("EF"), "stop_contacts": len(summ.get("breakdowns") or [])})
+    return out
 
 
-def first_macro_step(args: argparse.Namespace) -> dict:
+def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
     from cosim.scenario import load_scenario
 
     h = load_scenario(args.scenario).master.macro_step_s
@@ -114,11 +134,13 @@ def first_macro_step(args: argparse.Namespace) -> dict:
         if kv.startswith("master.macro_step_s="):
             h = float(kv.split("=", 1)[1])
     sets = _sets(args, {"master.end_time_s": repr(h)})
-    walls = [_cosim_run(args.scenario, sets)[0] for _ in range(args.repeat)]
-    res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(args.scenario)], capture_output=True, text=True,
-                         cwd=ROOT)
-    phases = json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0 else {"error": res.stderr[-1000:]}
-    return {"wall_s_median": statistics.median(walls), "wall_s_runs": walls, "startup_phases": phases}
+    out = []
+    for k, walls in enumerate(_alternate(codes, args.repeat, lambda code: _cosim_run(code, args.scenario, sets)[0])):
+        res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(args.scenario)], capture_output=True, text=True,
+                             cwd=codes[k], env=_env(codes[k]))
+        phases = json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0 else {"error": res.stderr[-1000:]}
+        out.append({"wall_s_median": statistics.median(walls), "wall_s_runs": walls, "startup_phases": phases})
+    return out
 
 
 def _timed_stepper(unit, acc: list[float], clock) -> None:
@@ -151,8 +173,7 @@ def _time_fmu_physics(unit, pkg: str, acc: list[float], clock) -> None:
 
     def timed_setup(t0: float) -> None:
         setup(t0)
-        mod = sys.modules[f"{pkg}.circuit"]
-        cls = mod.Circuit
+        cls = sys.modules[f"{pkg}.circuit"].Circuit
         step = cls.__dict__.get("_bench_untimed_step", cls.step)
         cls._bench_untimed_step = step
 
@@ -169,40 +190,8 @@ def _time_fmu_physics(unit, pkg: str, acc: list[float], clock) -> None:
     unit.setup = timed_setup
 
 
-def loop_vs_units(args: argparse.Namespace, track: str) -> dict:
-    from cosim.commands.run import apply_sets
-    from cosim.run import build_units, builtin_fmu_path, run_scenario
-    from cosim.scenario import load_scenario
-    from cosim.vendor_fmu import apply_capabilities
-
-    sets = list(args.set) + [f"units.chassis.track={track}"]
-    if args.end_time:
-        sets.append(f"master.end_time_s={args.end_time}")
-    sc = apply_sets(load_scenario(args.scenario), sets)
-    fmu_path = builtin_fmu_path()
-    sc = apply_capabilities(sc, fmu_path)
-    runs = []
-    for _ in range(args.repeat if track == "band" else 1):
-        units = build_units(sc, fmu_path)
-        ch, fmu_step, phys = [0.0, 0], [0.0, 0], [0.0, 0]
-        clock = time.process_time if args.clock == "cpu" else time.perf_counter
-        _timed_stepper(units["chassis"], ch, clock)
-        _timed_stepper(units["hydraulics"], fmu_step, clock)
-        _time_fmu_physics(units["hydraulics"], _physics_package(fmu_path), phys, clock)
-        grab = _LoopTime()
-        with tempfile.TemporaryDirectory() as d:
-            s = run_scenario(sc, Path(d), units=units, plots=False, observers=[grab])
-        if s.status != "ok":
-            raise RuntimeError(f"run {s.status}: {s.message}")
-        runs.append({"loop_s": grab.loop_cpu_s if args.clock == "cpu" else grab.loop_s, "wall_s": s.wall_time_s,
-                     "chassis_step_s": ch[0], "chassis_steps": ch[1], "fmu_do_step_s": fmu_step[0],
-                     "fmu_do_steps": fmu_step[1], "fmu_physics_s": phys[0], "fmu_physics_steps": phys[1],
-                     "simulated_s": s.simulated_time_s})
-    return _loop_summary(runs)
-
-
 class _LoopTime:
-    """Observer keeping the master's loop time (RunResult.loop_time_s) from finish()."""
+    """Observer keeping the master's loop times (RunResult.loop_time_s / loop_cpu_s) from finish()."""
 
     loop_s = loop_cpu_s = float("nan")
 
@@ -220,6 +209,50 @@ class _LoopTime:
         self.loop_cpu_s = result.loop_cpu_s
 
 
+def _loop_once(args: argparse.Namespace, track: str) -> dict:
+    """One instrumented run in this process (the checkout first on sys.path)."""
+    from cosim.commands.run import apply_sets
+    from cosim.run import build_units, builtin_fmu_path, run_scenario
+    from cosim.scenario import load_scenario
+    from cosim.vendor_fmu import apply_capabilities
+
+    sets = list(args.set) + [f"units.chassis.track={track}"]
+    if args.end_time:
+        sets.append(f"master.end_time_s={args.end_time}")
+    sc = apply_sets(load_scenario(args.scenario), sets)
+    fmu_path = builtin_fmu_path()
+    sc = apply_capabilities(sc, fmu_path)
+    units = build_units(sc, fmu_path)
+    ch, fmu_step, phys = [0.0, 0], [0.0, 0], [0.0, 0]
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
+    _timed_stepper(units["chassis"], ch, clock)
+    _timed_stepper(units["hydraulics"], fmu_step, clock)
+    _time_fmu_physics(units["hydraulics"], _physics_package(fmu_path), phys, clock)
+    grab = _LoopTime()
+    with tempfile.TemporaryDirectory() as d:
+        s = run_scenario(sc, Path(d), units=units, plots=False, observers=[grab])
+    if s.status != "ok":
+        raise RuntimeError(f"run {s.status}: {s.message}")
+    return {"loop_s": grab.loop_cpu_s if args.clock == "cpu" else grab.loop_s, "wall_s": s.wall_time_s,
+            "chassis_step_s": ch[0], "chassis_steps": ch[1], "fmu_do_step_s": fmu_step[0],
+            "fmu_do_steps": fmu_step[1], "fmu_physics_s": phys[0], "fmu_physics_steps": phys[1],
+            "simulated_s": s.simulated_time_s}
+
+
+def loop_vs_units(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:
+    def one(code: Path) -> dict:
+        cmd = [sys.executable, __file__, "--in-process-loop", "--code", str(code), "--tracks", track,
+               "--scenario", str(args.scenario), "--clock", args.clock, *_sets(args, {})]
+        if args.end_time:
+            cmd += ["--end-time", str(args.end_time)]
+        res = subprocess.run(cmd, capture_output=True, text=True, cwd=code, env=_env(code))
+        if res.returncode != 0:
+            raise RuntimeError(f"loop measurement failed: {res.stderr[-2000:]}")
+        return json.loads(res.stdout)
+
+    return [_loop_summary(runs) for runs in _alternate(codes, args.repeat if track == "band" else 1, one)]
+
+
 def _loop_summary(runs: list[dict]) -> dict:
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0] if isinstance(runs[0][k], (int, float))}
     units = med["fmu_physics_s"] + med["chassis_step_s"]
@@ -235,6 +268,28 @@ def _loop_summary(runs: list[dict]) -> dict:
     return med
 
 
+def _plots(args: argparse.Namespace) -> float:
+    sys.path.insert(0, str(ROOT))
+    from cosim.plots import plot_run
+
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "run"
+        _cosim_run(ROOT, args.scenario, _sets(args, {"master.end_time_s": str(args.end_time)} if args.end_time else {}),
+                   out_dir=out)
+        t0 = time.perf_counter()
+        plot_run(out / "timeseries.parquet", out)
+        return time.perf_counter() - t0
+
+
+def _ratios(a, b):
+    """a / b for every number in two equally shaped results (None where b is 0)."""
+    if isinstance(a, dict):
+        return {k: _ratios(a[k], b[k]) for k in a if k in b and not k.endswith("_runs")}
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        return a / b if b else None
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "trapezoid.yaml")
@@ -243,45 +298,45 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tracks", default="band,chain")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--skip", default="", help="comma list of e2e, first, loop, plots")
+    ap.add_argument("--baseline", type=Path, default=None, help="another checkout, measured alternately")
     ap.add_argument("--clock", choices=["wall", "cpu"], default="wall",
-                    help="loop_vs_units timed in wall time or in this process's CPU time (steadier on a loaded machine)")
+                    help="loop_vs_units timed in wall time or in the process's CPU time (steadier on a loaded machine)")
+    ap.add_argument("--code", type=Path, default=ROOT, help=argparse.SUPPRESS)  # the checkout of --in-process-loop
+    ap.add_argument("--in-process-loop", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     args.scenario = args.scenario.resolve()
+    if args.in_process_loop:
+        print(json.dumps(_loop_once(args, args.tracks)))
+        return 0
     skip = set(filter(None, args.skip.split(",")))
     tracks = [t for t in args.tracks.split(",") if t]
-
-    from cosim.run import builtin_fmu_path
-
-    builtin_fmu_path()  # a first build is not part of a run's cost
-    out: dict = {"scenario": str(args.scenario.relative_to(ROOT) if args.scenario.is_relative_to(ROOT) else args.scenario),
-                 "sets": args.set, "repeat": args.repeat, "clock_loop_vs_units": args.clock, "cpu_count": os.cpu_count(),
-                 "load_average_1min_start": os.getloadavg()[0]}
-    # warm caches (numba, FMU extraction folders' physics copy, pyc) with one short run
-    _cosim_run(args.scenario, _sets(args, {"master.end_time_s": "0.01"}))
+    codes = [ROOT] + ([args.baseline.resolve()] if args.baseline else [])
+    names = ["this", "baseline"][:len(codes)]
+    for code in codes:  # a first build and warm caches are not part of a run's cost
+        _cosim_run(code, args.scenario, _sets(args, {"master.end_time_s": "0.01"}))
+    out: dict = {k: {} for k in names}
+    meta = {"scenario": str(args.scenario.relative_to(ROOT) if args.scenario.is_relative_to(ROOT) else args.scenario),
+            "sets": args.set, "repeat": args.repeat, "clock_loop_vs_units": args.clock, "cpu_count": os.cpu_count(),
+            "codes": dict(zip(names, map(str, codes))), "load_average_1min_start": os.getloadavg()[0]}
     if "first" not in skip:
-        out["first_macro_step"] = first_macro_step(args)
+        for k, r in zip(names, first_macro_step(args, codes)):
+            out[k]["first_macro_step"] = r
     if "e2e" not in skip:
-        out["end_to_end"] = {t: end_to_end(args, t) for t in tracks}
-    if "plots" not in skip:
-        out["plots_s"] = _plots(args)
+        for t in tracks:
+            for k, r in zip(names, end_to_end(args, codes, t)):
+                out[k].setdefault("end_to_end", {})[t] = r
     if "loop" not in skip:
-        out["loop_vs_units"] = {t: loop_vs_units(args, t) for t in tracks}
-    out["load_average_1min_end"] = os.getloadavg()[0]
-    print(json.dumps(out, indent=2))
+        for t in tracks:
+            for k, r in zip(names, loop_vs_units(args, codes, t)):
+                out[k].setdefault("loop_vs_units", {})[t] = r
+    if "plots" not in skip:
+        out["this"]["plots_s"] = _plots(args)
+    meta["load_average_1min_end"] = os.getloadavg()[0]
+    if len(codes) == 1:
+        print(json.dumps(meta | out["this"], indent=2))
+    else:
+        print(json.dumps(meta | out | {"ratio_this_over_baseline": _ratios(out["this"], out["baseline"])}, indent=2))
     return 0
-
-
-def _plots(args: argparse.Namespace) -> float:
-    from cosim.plots import plot_run
-
-    with tempfile.TemporaryDirectory() as d:
-        out = Path(d) / "run"
-        sets = _sets(args, {"master.end_time_s": str(args.end_time)} if args.end_time else {})
-        subprocess.run([_COSIM, "run", str(args.scenario), "--out", str(out), "--no-plots", "--no-progress", *sets],
-                       capture_output=True, check=True, cwd=ROOT)
-        t0 = time.perf_counter()
-        plot_run(out / "timeseries.parquet", out)
-        return time.perf_counter() - t0
 
 
 if __name__ == "__main__":
