@@ -5,7 +5,8 @@ cylinders): the plain physics kernel, the physics through its Python wrapper, th
 through fmpy (12 reals in, doStep, 6 reals out), the FMU through cosim.units.fmu as the
 master drives it (14 inputs set, doStep, every output read: the slaves' bulk paths), and the cost of instantiating the FMU
 (first in a process with numba's cache warm, later ones, and a cold numba cache in a
-fresh process). Usage: python bench/bench_fmu.py [--fmu PATH] [--rounds N]
+fresh process). Usage: python bench/bench_fmu.py [--fmu PATH] [--rounds N] [--skip-cold]
+(With PYTHONPATH=DIR and DIR's FMU it measures another checkout, e.g. before a change.)
 """
 from __future__ import annotations
 
@@ -169,6 +170,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fmu", type=Path, default=None, help="FMU to measure (default: build one)")
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--skip-cold", action="store_true", help="skip the fresh-process instantiation (a numba compile)")
     args = ap.parse_args(argv)
     fmu_path = args.fmu
     if fmu_path is None:
@@ -178,7 +180,7 @@ def main(argv=None):
     kernel, wrapper, newton = bench_physics(args.rounds)
     fmu_step, first_inst, later_inst = bench_fmu(fmu_path, args.rounds)
     unit = bench_unit(fmu_path, args.rounds)
-    cold = bench_cold_instantiate(fmu_path)
+    cold = None if args.skip_cold else bench_cold_instantiate(fmu_path)
     result = {
         "macro_step_s": H,
         "physics_kernel_us_per_step": kernel * 1e6,

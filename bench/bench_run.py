@@ -143,23 +143,23 @@ def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
     return out
 
 
+def _timed(fn, acc: list[float], clock):
+    """fn wrapped to add its time to acc[0] and count its calls in acc[1]."""
+
+    def timed(*args):
+        t0 = clock()
+        try:
+            return fn(*args)
+        finally:
+            acc[0] += clock() - t0
+            acc[1] += 1
+
+    return timed
+
+
 def _timed_stepper(unit, acc: list[float], clock) -> None:
     make = unit.make_stepper
-
-    def make_timed():
-        step = make()
-
-        def timed(t: float, h: float) -> None:
-            t0 = clock()
-            try:
-                step(t, h)
-            finally:
-                acc[0] += clock() - t0
-                acc[1] += 1
-
-        return timed
-
-    unit.make_stepper = make_timed
+    unit.make_stepper = lambda: _timed(make(), acc, clock)
 
 
 def _physics_package(fmu_path: Path) -> str:
@@ -176,16 +176,7 @@ def _time_fmu_physics(unit, pkg: str, acc: list[float], clock) -> None:
         cls = sys.modules[f"{pkg}.circuit"].Circuit
         step = cls.__dict__.get("_bench_untimed_step", cls.step)
         cls._bench_untimed_step = step
-
-        def timed(self, h: float) -> None:
-            t = clock()
-            try:
-                step(self, h)
-            finally:
-                acc[0] += clock() - t
-                acc[1] += 1
-
-        cls.step = timed
+        cls.step = _timed(step, acc, clock)
 
     unit.setup = timed_setup
 

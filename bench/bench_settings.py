@@ -4,7 +4,8 @@ Each setting is ``algorithm/extrapolation@macro_step[:chassis_step[:fmu_step]]``
 chassis step defaults to the scenario's physics_step_s, capped at the macro step; the
 FMU step to one FMU step per macro step). Every setting runs the whole scenario through
 cosim.run.run_scenario (no output files) and is compared with the first setting, the
-reference (give the finest converged one first):
+reference (give the finest converged one first; or, with --richardson, the first-order
+extrapolation of the first two, the same coupling at h and 2 h):
 
 - ``EF``, ``CF_BA``, ``CF_BD``, ``CF_AA``, ``CF_PA`` and their relative deviations;
 - breakdowns: the episodes (cylinder, stop, start) and ``time_at_stop_s`` summed, with
@@ -103,6 +104,17 @@ def _compare(run: dict, ref: dict, tol: float) -> None:
     run["within"] = run["status"] == "ok" and same and run["worst_deviation"] <= tol
 
 
+def _richardson(fine: dict, coarse: dict) -> dict:
+    """First-order Richardson extrapolation 2 m(h) - m(2h) of the metrics of two runs."""
+    if not math.isclose(coarse["macro_step_s"], 2 * fine["macro_step_s"]):
+        raise SystemExit("--richardson: the second setting must have twice the first one's macro step")
+    ref = dict(fine)
+    ref["label"] = f"richardson({fine['label']}, {coarse['label']})"
+    for k in METRICS + ("time_at_stop_s",):
+        ref[k] = 2 * fine[k] - coarse[k]
+    return ref
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "trapezoid.yaml")
@@ -111,6 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scenario override for every run (VALUE is YAML), e.g. units.chassis.track=chain")
     ap.add_argument("--settings", nargs="+", required=True)
+    ap.add_argument("--richardson", action="store_true",
+                    help="the reference is the Richardson extrapolation of the first two runs (the same coupling at "
+                    "h and 2 h, first-order: m = 2 m(h) - m(2h)) for EF, the CFs and the time at the stops; its "
+                    "episodes are the first run's")
     ap.add_argument("--reference-from", type=Path, default=None,
                     help="a previous output of this script: its reference run is reused (same scenario, end time "
                     "and model overrides; master.* overrides may differ)")
@@ -130,18 +146,20 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     if args.reference_from is not None:
         prev = json.loads(args.reference_from.read_text())
+        keep = 2 if args.richardson else 1
         model = sorted(kv for kv in args.set if not kv.startswith("master."))  # coupling settings may differ
         if (prev["end_time_s"] != sc.master.end_time_s or Path(prev["scenario"]).name != args.scenario.name
                 or sorted(kv for kv in prev.get("sets", []) if not kv.startswith("master.")) != model):
             raise SystemExit(f"--reference-from {args.reference_from}: another scenario or end time")
-        runs.append(prev["runs"][0])
+        runs.extend(prev["runs"][:keep])
     for s in settings:
         runs.append(_run(sc, s))
         print(json.dumps({k: runs[-1][k] for k in ("label", "EF", "status", "wall_time_s")}), file=sys.stderr)
+    ref = _richardson(runs[0], runs[1]) if args.richardson else runs[0]
     for r in runs:
-        _compare(r, runs[0], args.tolerance)
+        _compare(r, ref, args.tolerance)
     print(json.dumps({"scenario": str(args.scenario), "end_time_s": sc.master.end_time_s, "sets": args.set,
-                      "reference": runs[0]["label"],
+                      "reference": ref["label"], "reference_values": {k: ref[k] for k in METRICS + ("time_at_stop_s",)},
                       "tolerance": args.tolerance, "load_average_1min": [load0, os.getloadavg()[0]], "runs": runs},
                      indent=1))
     return 0
