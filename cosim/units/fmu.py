@@ -212,6 +212,7 @@ class FMUUnit(UnitBase):
         self._pydll: Any = None
         self._cp = None  # the instance as a c_void_p (raw calls)
         self._do_step = None
+        self._io_cache: dict[tuple[str, tuple[str, ...]], Any] = {}  # get/set's compiled accessors
 
     # --- model description ---------------------------------------------------------
     def variables(self) -> dict[str, VariableInfo]:
@@ -539,11 +540,22 @@ class FMUUnit(UnitBase):
     def set(self, values: dict[str, Value]) -> None:
         self._need_instance()
         if values:
-            self.make_setter(list(values))(list(values.values()))
+            self._cached("set", tuple(values), self.make_setter)(list(values.values()))
 
     def get(self, names: list[str]) -> list[Value]:
         self._need_instance()
-        return self.make_getter(names)() if names else []
+        return self._cached("get", tuple(names), self.make_getter)() if names else []
+
+    def _cached(self, kind: str, names: tuple[str, ...], make):
+        """The compiled getter/setter of names, made once (a caller of get/set with the same
+        names each step would otherwise build its ctypes arrays every time)."""
+        cache = self._io_cache
+        fn = cache.get((kind, names))
+        if fn is None:
+            if len(cache) > 64:
+                cache.clear()
+            fn = cache[(kind, names)] = make(list(names))
+        return fn
 
     # --- state -------------------------------------------------------------------------
     def save_state(self) -> object:
