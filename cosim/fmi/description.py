@@ -124,6 +124,11 @@ def fmu_problem(path: str | os.PathLike, *, need_binary: bool = True) -> str | N
     return None
 
 
+# (realpath, mtime_ns, size, need_binary) -> parsed model description, read-only for every
+# user: a run reads it for the scenario check, the mapping and the unit (10-30 ms a parse)
+_DESCRIPTIONS: dict[tuple[str, int, int, bool], Any] = {}
+
+
 def _fmpy_description(path: Path):
     from fmpy import read_model_description
 
@@ -131,11 +136,24 @@ def _fmpy_description(path: Path):
 
 
 def read_description(path: str | os.PathLike, *, need_binary: bool = True):
-    """fmpy's model description of a usable co-simulation FMU; FMUError saying what is wrong."""
+    """fmpy's model description of a usable co-simulation FMU (parsed once per file
+    version per process); FMUError saying what is wrong."""
+    p = Path(path)
+    try:
+        st = p.stat()
+        key = (os.path.realpath(p), st.st_mtime_ns, st.st_size, need_binary)
+    except OSError:
+        key = None
+    md = _DESCRIPTIONS.get(key) if key is not None else None
+    if md is not None:
+        return md
     why = fmu_problem(path, need_binary=need_binary)
     if why:
         raise FMUError(why, path=str(path))
-    return _fmpy_description(Path(path))
+    md = _fmpy_description(p)
+    if key is not None:
+        _DESCRIPTIONS[key] = md
+    return md
 
 
 def unit_of(v: Any) -> str | None:
