@@ -59,6 +59,8 @@ def _ecos(fmu: Path, steps: int) -> float:
 import sys, time, json
 sys.path.insert(0, {str(ROOT / 'tests' / 'vendor')!r})
 from ecospy_run import motion
+from ecos_preload import preload_tbb
+preload_tbb()
 from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
 EcosLib.set_log_level("warn")
 ss = EcosSimulationStructure(); ss.add_model("hydraulics", {str(fmu)!r})

@@ -213,7 +213,11 @@ def bench_fmu(paths, connections, parameters, steps: int, h: float) -> dict:
 
 
 def ecospy_available() -> tuple[bool, str]:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "vendor"))
     try:
+        from ecos_preload import preload_tbb  # libtbb.so.12 from the `tbb` wheel
+
+        preload_tbb()
         import ecospy  # noqa: F401
     except Exception as exc:  # noqa: BLE001 - any import failure (missing libtbb12) is reported, not raised
         return False, f"{type(exc).__name__}: {exc}"
