@@ -12,6 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from cosim.commands.options import parse_sets, writable_folder
 from cosim.errors import RunFailed
 
 __all__ = ["register", "apply_sets"]
@@ -34,7 +35,8 @@ def _run(args: argparse.Namespace) -> int:
     from cosim.scenario import load_scenario
 
     scenario = apply_sets(load_scenario(args.scenario), args.set)
-    out, note = choose_out_dir(args.out, default=Path("runs") / scenario.display_name)
+    default = Path("runs") / scenario.display_name
+    out, note = choose_out_dir(writable_folder(args.out or default), default=default)
     if note:
         print(f"cosim run: {note}", file=sys.stderr)
     summary = run_scenario(scenario, out, progress=not args.no_progress, plots=not args.no_plots)
@@ -50,20 +52,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def apply_sets(scenario, sets: list[str]):
     """The scenario with each 'dotted.key=YAML value' of --set applied (revalidated)."""
-    import yaml
-
-    from cosim.errors import BadInput
-    from cosim.scenario import _Loader
-
-    over = {}
-    for item in sets:
-        key, eq, text = item.partition("=")
-        if not eq or not key.strip():
-            raise BadInput(f"--set {item!r}: write KEY=VALUE, e.g. master.end_time_s=5")
-        try:
-            over[key.strip()] = yaml.load(text, Loader=_Loader)
-        except yaml.YAMLError as exc:
-            raise BadInput(f"--set {item!r}: the value is not valid YAML ({exc})") from None
+    over = parse_sets(sets)
     return scenario.with_overrides(over) if over else scenario
 
 

@@ -77,6 +77,7 @@ def _run(args: argparse.Namespace) -> int:
     exts = [e.strip() for e in args.extrapolations.split(",") if e.strip()]
     if not algs or not exts:
         raise BadInput("--algorithms and --extrapolations need at least one name each")
+    from cosim.commands.options import writable_folder
     from cosim.commands.run import apply_sets
 
     scenario = apply_sets(load_scenario(args.scenario), args.set)
@@ -85,7 +86,8 @@ def _run(args: argparse.Namespace) -> int:
     ref = parse_reference(args.reference, exts[0])
     if ref is not None and ref[2] is None:
         ref = (ref[0], ref[1], min(steps))
-    out, note = choose_out_dir(args.out, default=Path("runs") / f"{scenario.display_name}-steps")
+    default = Path("runs") / f"{scenario.display_name}-steps"
+    out, note = choose_out_dir(writable_folder(args.out or default), default=default)  # before the study, not after
     if note:
         print(f"cosim steps: {note}", file=sys.stderr)
 

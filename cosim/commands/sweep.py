@@ -14,8 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from cosim.commands.options import parse_sets, writable_folder
 from cosim.errors import BadInput
 
 __all__ = ["register", "run"]
@@ -52,16 +51,6 @@ def _load_runner(spec: str):
         raise BadInput(f"--runner {spec!r}: {exc}") from None
 
 
-def _overrides(items: list[str]) -> dict[str, Any]:
-    out = {}
-    for item in items:
-        path, eq, text = item.partition("=")
-        if not eq or not path:
-            raise BadInput(f"--set {item!r}: write PATH=VALUE, e.g. master.end_time_s=5")
-        out[path.strip()] = yaml.safe_load(text)
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the sweep named by ``args``; return the exit code."""
     from cosim.sweep.execute import run_sweep
@@ -77,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     default = args.runner == DEFAULT_RUNNER
     where = str(args.sweep)
     spec = load_sweep(args.sweep)
-    extra = _overrides(args.overrides)
+    extra = parse_sets(args.overrides)
     if extra:
         clash = sorted(set(extra) & set(spec.swept_paths()))
         if clash:
@@ -96,18 +85,14 @@ def run(args: argparse.Namespace) -> int:
 
         cases = prepare_cases(cases, where=where)
 
-    out = args.out or Path("runs") / "sweeps" / args.sweep.stem
+    out = writable_folder(args.out or Path("runs") / "sweeps" / args.sweep.stem)
     print(f"cosim sweep: {len(cases)} case(s) -> {out}", file=sys.stderr)
-    if args.resume or not (Path(out) / "sweep.csv").exists():
-        Path(out).mkdir(parents=True, exist_ok=True)
-        (Path(out) / "sweep.yaml").write_text(args.sweep.read_text())  # what produced these results
-        from cosim.sweep.results import git_provenance
+    from cosim.sweep.results import code_version
 
-        prov = git_provenance(Path(__file__).resolve().parent)
-        if prov:
-            (Path(out) / "provenance.txt").write_text(prov + "\n")
+    # what produced these results, written once the folder is checked (never on a refused --resume)
+    record = {"sweep.yaml": args.sweep.read_text(encoding="utf-8"), "provenance.txt": code_version() + "\n"}
     outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
-                        workers=args.workers, resume=args.resume, progress=not args.no_progress)
+                        workers=args.workers, resume=args.resume, progress=not args.no_progress, record=record)
     try:
         plot_sweep(out, spec.swept_paths())
     except Exception as exc:  # noqa: BLE001 - a plot must not turn finished results into a failure

@@ -123,6 +123,7 @@ def run_sweep(
     progress: bool = True,
     retries: int = 2,
     on_row: Callable[[dict[str, str]], None] | None = None,
+    record: Mapping[str, str] | None = None,
 ) -> SweepOutcome:
     """Run ``cases`` on dask and write ``out_dir/sweep.csv`` and ``out_dir/cases/*``.
 
@@ -131,13 +132,16 @@ def run_sweep(
     ``scheduler`` (address of an existing cluster) or a new LocalCluster of
     ``workers`` processes; resume: skip cases already done in out_dir; progress: a
     tqdm bar on stderr; retries: dask retries of a task whose infrastructure raised;
-    on_row: called with each row as it is written.
+    on_row: called with each row as it is written; record: file name -> text written
+    into out_dir once the folder is checked (the sweep file, its provenance). On resume
+    the cases already done must have the definitions of ``cases`` (ResultStore), else
+    BadInput before anything is written.
     """
     from dask.distributed import Client, as_completed
     from tqdm import tqdm
 
     t0 = time.perf_counter()
-    store = ResultStore(out_dir, swept_paths, resume=resume)
+    store = ResultStore(out_dir, swept_paths, resume=resume, cases=list(cases), record=record)
     todo = [c for c in cases if c.case_id not in store.done]
     skipped = [c.case_id for c in cases if c.case_id in store.done]
     rows: list[dict[str, str]] = []

@@ -20,6 +20,7 @@ from typing import Any
 
 import yaml
 
+from cosim.bounded_yaml import load_bounded, read_text
 from cosim.errors import Problem, ScenarioError
 from cosim.sweep.spec import SweepSpec, load_sweep
 
@@ -210,12 +211,11 @@ def expand(
 
 
 def _load_base(path: Path, where: str, name: str) -> dict[str, Any]:
+    text = read_text(path, where=where, what=f"scenarios.{name}")
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(where, [Problem(f"scenarios.{name}", f"cannot read {path}: {exc.strerror}")]) from exc
-    except yaml.YAMLError as exc:
-        raise ScenarioError(where, [Problem(f"scenarios.{name}", f"{path} is not valid YAML: {exc}")]) from exc
+        data = load_bounded(text, where=str(path))
+    except ScenarioError as exc:
+        raise ScenarioError(where, [Problem(f"scenarios.{name}", f"{path}: {p}") for p in exc.problems]) from None
     if not isinstance(data, dict):
         raise ScenarioError(where, [Problem(f"scenarios.{name}", f"{path} is not a mapping")])
     return data

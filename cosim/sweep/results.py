@@ -13,6 +13,7 @@ back bit-exact.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
@@ -27,7 +28,8 @@ import yaml
 from cosim.errors import BadInput
 from cosim.sweep.expand import Case, format_value
 
-__all__ = ["METRIC_COLUMNS", "ResultStore", "read_results", "csv_columns", "git_provenance"]
+__all__ = ["METRIC_COLUMNS", "ResultStore", "read_results", "csv_columns", "git_provenance", "code_version",
+           "input_digests"]
 
 METRIC_COLUMNS = ["scenario", "EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA", "peak_bounce_acc", "breakdowns",
                   "wall_time_s", "status", "case"]
@@ -90,22 +92,93 @@ def read_results(out_dir: str | Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+def code_version() -> str:
+    """'hydrocosim 0.1.0, commit abc1234' (+ ' with uncommitted changes'): the code that
+    computes a case, recorded in its case.json and compared by --resume."""
+    import importlib.metadata
+
+    try:
+        version = importlib.metadata.version("hydrocosim")
+    except importlib.metadata.PackageNotFoundError:
+        version = "unknown"
+    prov = git_provenance(Path(__file__).resolve().parent)
+    return f"hydrocosim {version}" + (f", {prov}" if prov else "")
+
+
+def input_digests(data: Any, cache: dict[str, str] | None = None) -> dict[str, str]:
+    """sha256 of every existing file an absolute path string in ``data`` names (an FMU,
+    a road profile): what a case reads besides its scenario. cache: path -> digest
+    already computed (shared across the cases of one sweep)."""
+    import hashlib
+
+    cache = {} if cache is None else cache
+    out: dict[str, str] = {}
+    stack = [data]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, Mapping):
+            stack.extend(node.values())
+        elif isinstance(node, (list, tuple)):
+            stack.extend(node)
+        elif isinstance(node, str) and node.startswith("/") and len(node) < 4096 and node not in out:
+            with contextlib.suppress(OSError, ValueError):
+                if node not in cache and Path(node).is_file():
+                    cache[node] = hashlib.sha256(Path(node).read_bytes()).hexdigest()
+            if node in cache:
+                out[node] = cache[node]
+    return dict(sorted(out.items()))
+
+
+def _differences(old: Any, new: Any, path: str = "", out: list[str] | None = None, limit: int = 8) -> list[str]:
+    """Dotted paths where two plain-data trees differ, 'path: old -> new' (first ``limit``)."""
+    out = [] if out is None else out
+    if len(out) >= limit:
+        return out
+    if isinstance(old, Mapping) and isinstance(new, Mapping):
+        for k in list(old) + [k for k in new if k not in old]:
+            _differences(old.get(k, "<absent>"), new.get(k, "<absent>"), f"{path}.{k}" if path else str(k), out, limit)
+    elif isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        for i, (a, b) in enumerate(zip(old, new)):
+            _differences(a, b, f"{path}.{i}" if path else str(i), out, limit)
+    elif old != new:
+        out.append(f"{path or '(the whole scenario)'}: {_short(old)} -> {_short(new)}")
+    return out
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _as_stored(data: Any) -> Any:
+    """``data`` as it reads back from a case's scenario.yaml (tuples become lists, ...)."""
+    return yaml.safe_load(yaml.safe_dump(data, sort_keys=False))
+
+
 class ResultStore:
     """Writes a sweep's results as cases finish.
 
     out_dir: the sweep's folder; swept_paths: the parameter columns; resume: keep the
     cases already done (status ok) and drop the rows of cases that failed (they run
     again); without resume an existing sweep.csv is an error (so results are never
-    silently mixed).
+    silently mixed). cases: the sweep's cases; on resume every case already done must
+    be one of them with the same definition: its whole scenario (set values, base
+    content, swept values), the digests of the files it reads, and the code version;
+    anything else is refused (BadInput naming what differs) before anything is written.
+    record: files written into out_dir once those checks pass (sweep.yaml, provenance.txt).
     """
 
-    def __init__(self, out_dir: str | Path, swept_paths: list[str], *, resume: bool) -> None:
+    def __init__(self, out_dir: str | Path, swept_paths: list[str], *, resume: bool,
+                 cases: list[Case] | None = None, record: Mapping[str, str] | None = None) -> None:
         self.out_dir = Path(out_dir)
         self.columns = csv_columns(swept_paths)
         self.csv_path = self.out_dir / "sweep.csv"
-        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.code = code_version()
+        self._digests: dict[str, str] = {}  # input files hashed once per sweep
         self.done: set[str] = set()
-        if self.csv_path.exists():
+        kept: list[dict[str, str]] | None = None
+        rewrite = False
+        if self.csv_path.exists():  # everything below only reads until the checks pass
             if not resume:
                 raise BadInput(
                     f"{self.csv_path} exists: pass --resume to continue that sweep, or choose another --out"
@@ -120,17 +193,57 @@ class ResultStore:
                     "it is another sweep; choose another --out"
                 )
             kept = [r for r in rows if r.get("status") == "ok"]
+            if cases is not None:
+                self._check_done(kept, cases)
             self.done = {r["case"] for r in kept}
-            if len(kept) != len(rows):
-                tmp = self.csv_path.with_suffix(".csv.tmp")
-                with tmp.open("w", newline="") as fh:
-                    w = csv.DictWriter(fh, fieldnames=self.columns)
-                    w.writeheader()
-                    w.writerows(kept)
-                os.replace(tmp, self.csv_path)
-        else:
+            rewrite = len(kept) != len(rows)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        for name, text in (record or {}).items():
+            (self.out_dir / name).write_text(text)
+        if kept is None:
             with self.csv_path.open("w", newline="") as fh:
                 csv.DictWriter(fh, fieldnames=self.columns).writeheader()
+        elif rewrite:
+            tmp = self.csv_path.with_suffix(".csv.tmp")
+            with tmp.open("w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=self.columns)
+                w.writeheader()
+                w.writerows(kept)
+            os.replace(tmp, self.csv_path)
+
+    def _check_done(self, kept: list[dict[str, str]], cases: list[Case]) -> None:
+        """BadInput unless every done row is a case of ``cases`` with the same definition."""
+        by_id = {c.case_id: c for c in cases}
+        problems: list[str] = []
+        for r in kept:
+            cid = r["case"]
+            case = by_id.get(cid)
+            folder = self.out_dir / "cases" / cid
+            if case is None:
+                problems.append(f"{cid}: done in sweep.csv but not a case of this sweep file")
+                continue
+            try:
+                stored = yaml.safe_load((folder / "scenario.yaml").read_text(encoding="utf-8"))
+                record = json.loads((folder / "case.json").read_text(encoding="utf-8"))
+            except (OSError, ValueError, yaml.YAMLError) as exc:
+                problems.append(f"{cid}: its folder cannot tell how it was computed ({type(exc).__name__})")
+                continue
+            diff = _differences(stored, _as_stored(case.data))
+            if diff:
+                problems.append(f"{cid}: scenario differs: " + "; ".join(diff))
+            if "code" in record and record["code"] != self.code:
+                problems.append(f"{cid}: computed by {record['code']}, this is {self.code}")
+            if "inputs" in record:
+                now = input_digests(case.data, self._digests)
+                changed = sorted(k for k in {*record["inputs"], *now} if record["inputs"].get(k) != now.get(k))
+                if changed:
+                    problems.append(f"{cid}: input file(s) changed since: {', '.join(changed)}")
+            if len(problems) >= 12:
+                break
+        if problems:
+            lines = "\n  ".join(problems)
+            raise BadInput(f"--resume {self.out_dir}: the results there are not this sweep's, nothing was "
+                           f"changed:\n  {lines}\nrun the changed sweep into another --out")
 
     def row(self, case: Case, result: Mapping[str, Any]) -> dict[str, str]:
         """The sweep.csv row of a finished case. result: the worker's case result."""
@@ -166,6 +279,8 @@ class ResultStore:
             "source": str(case.source) if case.source else None,
             "values": _jsonable(case.values),
             "status": result["status"],
+            "code": self.code,
+            "inputs": input_digests(case.data, self._digests),
             "wall_time_s": result["wall_time_s"],
             "cpu_time_s": result.get("cpu_time_s"),
             "worker_pid": result.get("worker_pid"),

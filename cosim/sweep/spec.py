@@ -28,6 +28,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from cosim.bounded_yaml import Yaml12Loader, load_bounded, read_text
 from cosim.errors import Problem, ScenarioError
 
 __all__ = ["SweepSpec", "load_sweep", "parse_sweep"]
@@ -151,13 +152,8 @@ def parse_sweep(text: str, *, where: str = "<sweep>") -> SweepSpec:
 
     where: the file name used in messages.
     """
-    try:
-        data = yaml.safe_load(text)
-        root = yaml.compose(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        raise ScenarioError(where, [Problem("", f"not valid YAML: {getattr(exc, 'problem', exc)}", line)]) from exc
+    data = load_bounded(text, where=where)  # malformed, too deep or an alias bomb: refused with its line
+    root = yaml.compose(text, Loader=Yaml12Loader)
     if not isinstance(data, dict):
         raise ScenarioError(where, [Problem("", "a sweep file must be a mapping with 'scenarios' and 'grid' or 'cases'")])
     try:
@@ -175,9 +171,4 @@ def parse_sweep(text: str, *, where: str = "<sweep>") -> SweepSpec:
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file. path: the YAML file."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ScenarioError(str(p), [Problem("", f"cannot read the sweep file: {exc.strerror}")]) from exc
-    return parse_sweep(text, where=str(p))
+    return parse_sweep(read_text(path, where=str(path)), where=str(path))

@@ -28,7 +28,7 @@ def echo_runner(data: dict, out_dir: Path) -> dict:
     ef = analytic_ef(p["pipe_diameter"], p["pipe_length"])
     return {"EF": ef, "CF_BA": ef / 4, "CF_BD": 1.5, "CF_AA": 2.0, "CF_PA": 1.25,
             "peak_bounce_acc": 3.0 * p["pipe_diameter"], "breakdowns": [{"cylinder": 4, "t": 12.21, "stop": 1}],
-            "simulated_time_s": data["master"]["end_time"], "status": "ok", "pid": os.getpid()}
+            "simulated_time_s": data["master"]["end_time_s"], "status": "ok", "pid": os.getpid()}
 
 
 def fail_on_3mm_runner(data: dict, out_dir: Path) -> dict:
@@ -56,14 +56,16 @@ def die_once_runner(data: dict, out_dir: Path) -> dict:
     return echo_runner(data, out_dir)
 
 
+# A real scenario (test_fake_base_is_a_valid_scenario validates it against the schema), so
+# the paths the sweep tests address are the ones a user's sweep file would.
 _BASE = {
     "units": {
-        "hydraulics": {"fmu": "build/hydropneumatic.fmu",
+        "hydraulics": {"type": "fmu", "path": "builtin",
                        "parameters": {"pipe_diameter": 0.0075, "pipe_length": 0.5, "gas_chamber_length": 0.085}},
-        "chassis": {"track": "band"},
+        "chassis": {"type": "pybullet", "track": "band"},
     },
-    "road": {"kind": "trapezoid"},
-    "master": {"end_time": 20.0, "macro_step": 0.001},
+    "road": {"type": "trapezoid"},
+    "master": {"end_time_s": 20.0, "macro_step_s": 0.001},
 }
 
 

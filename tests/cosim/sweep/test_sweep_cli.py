@@ -32,7 +32,7 @@ def _main(monkeypatch, argv):
 def test_cli_sweep_on_an_existing_scheduler_then_resume(tmp_path, sweep_file, dask_client, monkeypatch, capsys):
     out = tmp_path / "res"
     argv = ["sweep", str(sweep_file), "--out", str(out), "--scheduler", dask_client.scheduler.address,
-            "--runner", "fake_runners:echo_runner", "--no-progress", "--set", "master.end_time=3"]
+            "--runner", "fake_runners:echo_runner", "--no-progress", "--set", "master.end_time_s=3"]
     workers_before = set(dask_client.scheduler_info()["workers"])
     assert _main(monkeypatch, argv) == 0
     assert set(dask_client.scheduler_info()["workers"]) == workers_before  # cluster left as it was
@@ -41,7 +41,7 @@ def test_cli_sweep_on_an_existing_scheduler_then_resume(tmp_path, sweep_file, da
     for r in rows:
         assert float(r["EF"]) == analytic_ef(float(r[D]), 1.5)  # the sweep's `set` reached the case
         scen = yaml.safe_load((out / "cases" / r["case"] / "scenario.yaml").read_text())
-        assert scen["master"]["end_time"] == 3  # --set reached it too
+        assert scen["master"]["end_time_s"] == 3  # --set reached it too
     assert (out / "plots" / "EF.png").stat().st_size > 0
     assert _main(monkeypatch, argv) == 2  # results exist: refuse without --resume
     assert "--resume" in capsys.readouterr().err
@@ -58,10 +58,101 @@ def test_cli_failed_case_gives_exit_1(tmp_path, sweep_file, dask_client, monkeyp
     assert "1 ok, 1 failed" in err and "pipe too narrow" in err
 
 
-def test_cli_bad_path_is_exit_2_with_choices(tmp_path, monkeypatch, capsys):
+def test_cli_bad_path_is_exit_2_with_the_schema_choices(tmp_path, monkeypatch, capsys):
+    """A misspelt path (default runner, so the schema's fields count) is refused before any
+    case runs, with the valid choices: checked against the FMU unit's schema fields."""
+    from cosim.scenario import FmuUnitSpec
+
     (tmp_path / "base.yaml").write_text(yaml.safe_dump(base_scenario()))
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"scenarios": {"t": "base.yaml"}, "grid": {"units.hydraulics.parameter.d": [1]}}))
-    assert _main(monkeypatch, ["sweep", str(bad), "--runner", "fake_runners:echo_runner"]) == 2
+    assert _main(monkeypatch, ["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "grid.units.hydraulics.parameter.d" in err and "valid choices there: fmu, parameters" in err
+    assert "grid.units.hydraulics.parameter.d" in err and "Traceback" not in err
+    choices = err.split("valid choices there: ")[1].split("\n")[0].split(", ")
+    assert set(choices) == {f.alias or n for n, f in FmuUnitSpec.model_fields.items()}
+    assert not (tmp_path / "o").exists()  # refused before the output folder is made
+
+
+def _snapshot(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_resume_with_a_changed_definition_refuses_and_changes_nothing(tmp_path, sweep_file, dask_client,
+                                                                     monkeypatch, capsys):
+    """--resume compares each done case's whole scenario, not only the columns: a changed
+    `set` value (end time 1.5 -> 2.0 s), a changed base scenario and a changed input file
+    are each refused with exit 2 naming the difference, and every file in the result
+    folder stays byte-identical (sweep.yaml, provenance.txt, sweep.csv, the cases)."""
+    data_file = tmp_path / "profile.csv"
+    data_file.write_text("0,0\n1,0\n")
+    base = base_scenario()
+    base["description"] = str(data_file)  # an absolute path the case reads (digest recorded)
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
+    out = tmp_path / "res"
+    argv = ["sweep", str(sweep_file), "--out", str(out), "--scheduler", dask_client.scheduler.address,
+            "--runner", "fake_runners:echo_runner", "--no-progress", "--resume"]
+    assert _main(monkeypatch, argv + ["--set", "master.end_time_s=1.5"]) == 0
+    before = _snapshot(out)
+    assert {str(p) for p in before} >= {"sweep.yaml", "provenance.txt", "sweep.csv"}
+    capsys.readouterr()
+
+    assert _main(monkeypatch, argv + ["--set", "master.end_time_s=2.0"]) == 2
+    err = capsys.readouterr().err
+    assert "master.end_time_s: 1.5 -> 2.0" in err and "Traceback" not in err
+    assert _snapshot(out) == before
+
+    base["road"]["height_m"] = 0.2  # the base scenario's content changed
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
+    assert _main(monkeypatch, argv + ["--set", "master.end_time_s=1.5"]) == 2
+    assert "road.height_m: '<absent>' -> 0.2" in capsys.readouterr().err
+    assert _snapshot(out) == before
+    del base["road"]["height_m"]
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
+
+    data_file.write_text("0,0\n1,0.1\n")  # same scenario text, different file content
+    assert _main(monkeypatch, argv + ["--set", "master.end_time_s=1.5"]) == 2
+    assert f"input file(s) changed since: {data_file}" in capsys.readouterr().err
+    assert _snapshot(out) == before
+
+    data_file.write_text("0,0\n1,0\n")  # back as it was: the resume is accepted
+    assert _main(monkeypatch, argv + ["--set", "master.end_time_s=1.5"]) == 0
+    assert "2 case(s) already done, skipped" in capsys.readouterr().err
+
+
+def test_resume_with_other_swept_values_refuses_before_writing(tmp_path, sweep_file, dask_client, monkeypatch,
+                                                               capsys):
+    """A sweep file whose grid no longer holds a case done in the folder is refused (its
+    row would sit under a sweep.yaml that does not define it), the files unchanged."""
+    out = tmp_path / "res"
+    argv = ["sweep", str(sweep_file), "--out", str(out), "--scheduler", dask_client.scheduler.address,
+            "--runner", "fake_runners:echo_runner", "--no-progress"]
+    assert _main(monkeypatch, argv) == 0
+    before = _snapshot(out)
+    spec = yaml.safe_load(sweep_file.read_text())
+    spec["grid"][D] = [0.003, 0.009]
+    sweep_file.write_text(yaml.safe_dump(spec, sort_keys=False))
+    capsys.readouterr()
+    assert _main(monkeypatch, argv + ["--resume"]) == 2
+    assert "pipe_diameter=0.006: done in sweep.csv but not a case of this sweep file" in capsys.readouterr().err
+    assert _snapshot(out) == before
+
+
+@pytest.mark.parametrize("value", ["[1", "{a: 1", "*nowhere", "&a [*a]"])
+def test_bad_set_yaml_is_exit_2_naming_the_argument(tmp_path, sweep_file, monkeypatch, capsys, value):
+    argv = ["sweep", str(sweep_file), "--out", str(tmp_path / "o"), "--runner", "fake_runners:echo_runner",
+            "--set", f"master.end_time_s={value}"]
+    assert _main(monkeypatch, argv) == 2
+    err = capsys.readouterr().err
+    assert f"--set 'master.end_time_s={value}'" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("where", ["/proc/cosim-out", "a_file/below"])
+def test_unwritable_out_is_exit_2(tmp_path, sweep_file, monkeypatch, capsys, where):
+    (tmp_path / "a_file").write_text("x")
+    target = where if where.startswith("/") else str(tmp_path / where)
+    argv = ["sweep", str(sweep_file), "--out", target, "--runner", "fake_runners:echo_runner"]
+    assert _main(monkeypatch, argv) == 2
+    err = capsys.readouterr().err
+    assert f"--out {target}" in err and "Traceback" not in err

@@ -29,7 +29,7 @@ def test_grid_is_the_cartesian_product_per_base_last_path_fastest():
     for c, (_, d, l) in zip(cases, expected):
         p = c.data["units"]["hydraulics"]["parameters"]
         assert (p["pipe_diameter"], p["pipe_length"], p["gas_chamber_length"]) == (d, l, 0.04)
-        assert c.data["master"] == {"end_time": 20.0, "macro_step": 0.001}  # untouched fields stay
+        assert c.data["master"] == {"end_time_s": 20.0, "macro_step_s": 0.001}  # untouched fields stay
     assert bases["trapezoid"] == base_scenario()  # the base is not modified
     assert len({c.case_id for c in cases}) == 12
     assert cases[0].case_id == "trapezoid__pipe_diameter=0.0015__pipe_length=0.1"
@@ -59,7 +59,7 @@ def test_list_index_segments_address_list_items():
         ("units.hydraulics.parameters.pipe_diamter", ["'pipe_diamter'", "gas_chamber_length", "pipe_diameter", "pipe_length"]),
         ("units.hydrolics.parameters.pipe_diameter", ["'hydrolics'", "valid choices there: hydraulics, chassis"]),
         ("untis.hydraulics", ["the scenario top level", "units, road, master"]),
-        ("master.end_time.x", ["is a value (20.0)"]),
+        ("master.end_time_s.x", ["is a value (20.0)"]),
     ],
 )
 def test_bad_paths_are_rejected_with_the_valid_choices(path, fragments):
@@ -82,7 +82,7 @@ def test_bad_index_and_bad_set_path_both_reported():
         expand(spec, {"a": base})
     locs = {p.location: p.message for p in info.value.problems}
     assert set(locs) == {"set.road.hieght", "grid.events.3.t"}
-    assert "valid choices there: kind" in locs["set.road.hieght"]
+    assert "valid choices there: type" in locs["set.road.hieght"]
     assert "index 0..0" in locs["grid.events.3.t"]
 
 
@@ -142,3 +142,13 @@ def test_expand_file_resolves_bases_relative_to_the_sweep_file(tmp_path):
     with pytest.raises(ScenarioError) as info:
         expand_file(missing)
     assert info.value.problems[0].location == "scenarios.t"
+
+
+def test_fake_base_is_a_valid_scenario():
+    """The stand-in base of the sweep tests is a scenario the schema accepts, so the paths
+    those tests sweep and assert on are real ones, not made-up names."""
+    from cosim.scenario import scenario_from_dict
+
+    sc = scenario_from_dict(base_scenario())
+    assert sc.master.end_time_s == base_scenario()["master"]["end_time_s"]
+    assert sc.units.hydraulics.parameters["pipe_diameter"] == 0.0075
