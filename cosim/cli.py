@@ -3,7 +3,9 @@
 A command module defines ``register(subparsers)`` which adds its parser and sets
 ``func`` to a callable taking the parsed args and returning an exit code. Errors of
 the project's hierarchy become one message on stderr and their exit code (2 bad input,
-1 run failed); nothing else is caught, so a bug still shows its traceback.
+1 run failed); nothing else is caught, so a bug still shows its traceback. Ctrl-C and SIGTERM
+(what `timeout` and batch schedulers send) stop a run between two macro steps; it keeps
+and labels what it computed (status interrupted), exit code 130 (cosim.interrupts).
 """
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import importlib
 import sys
 
 from cosim.errors import CosimError
+from cosim.interrupts import handle_interrupts
 
 __all__ = ["main", "entry", "COMMAND_MODULES"]
 
@@ -40,7 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with handle_interrupts():
+            return int(args.func(args) or 0)
     except CosimError as exc:
         print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code

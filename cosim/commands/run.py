@@ -31,6 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from cosim.interrupts import StepBoundary
     from cosim.run import choose_out_dir, run_scenario
     from cosim.scenario import load_scenario
 
@@ -39,7 +40,8 @@ def _run(args: argparse.Namespace) -> int:
     out, note = choose_out_dir(writable_folder(args.out or default), default=default)
     if note:
         print(f"cosim run: {note}", file=sys.stderr)
-    summary = run_scenario(scenario, out, progress=not args.no_progress, plots=not args.no_plots)
+    summary = run_scenario(scenario, out, progress=not args.no_progress, plots=not args.no_plots,
+                           observers=[StepBoundary()])  # Ctrl-C / SIGTERM stop between two steps
     print(_report(summary, out))
     if summary.status == "interrupted":
         print(f"cosim run: interrupted; partial results in {out}", file=sys.stderr)

@@ -91,8 +91,16 @@ def run(args: argparse.Namespace) -> int:
 
     # what produced these results, written once the folder is checked (never on a refused --resume)
     record = {"sweep.yaml": args.sweep.read_text(encoding="utf-8"), "provenance.txt": code_version() + "\n"}
-    outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
-                        workers=args.workers, resume=args.resume, progress=not args.no_progress, record=record)
+    try:
+        outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
+                            workers=args.workers, resume=args.resume, progress=not args.no_progress, record=record)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: every row written so far is complete and flushed
+        from cosim.sweep.results import read_results
+
+        done = sum(r["status"] == "ok" for r in read_results(out))
+        print(f"cosim sweep: interrupted; {done} case(s) done in {Path(out) / 'sweep.csv'}; "
+              "continue with --resume", file=sys.stderr)
+        return 130
     try:
         plot_sweep(out, spec.swept_paths())
     except Exception as exc:  # noqa: BLE001 - a plot must not turn finished results into a failure

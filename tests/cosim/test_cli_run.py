@@ -270,3 +270,101 @@ def test_ctrl_c_keeps_partial_results_and_exits_130(built_fmu: Path, monkeypatch
 
     assert len(pd.read_parquet(tmp_path / "o" / "timeseries.parquet")) == 251
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["status"] == "interrupted"
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_signal_inside_a_unit_step_ends_the_run_interrupted(sig: str, built_fmu: Path, monkeypatch: pytest.MonkeyPatch,
+                                                           tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """A real SIGTERM / SIGINT delivered while a unit is inside its step, that unit turning
+    any exception raised inside it into a failure as pythonfmu's C wrapper does (fmi2Fatal):
+    the run must end `interrupted` at the next step boundary, not `failed`, with
+    summary.json, scenario.json and the merged time series up to the signal's step."""
+    import os
+    import signal
+
+    import pandas as pd
+
+    from cosim.errors import UnitError
+
+    def units(sc, fp):
+        u = fake_units(sc)
+        step = u["chassis"].step
+
+        def step_like_pythonfmu(t, h):
+            try:
+                if 0.2495 < t < 0.2505:
+                    os.kill(os.getpid(), getattr(signal, sig))
+                step(t, h)  # the handler runs in here, inside the unit's code
+            except BaseException as exc:  # noqa: BLE001 - what pythonfmu's wrapper does
+                raise UnitError(f"fmi2DoStep returned Fatal ({type(exc).__name__})", unit="chassis") from exc
+
+        u["chassis"].step = step_like_pythonfmu
+        return u
+
+    monkeypatch.setattr(cosim.run, "build_units", units)
+    p = write(tmp_path, f"master: {{end_time_s: 1.0}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n")
+    code, _, err = run_cli(["run", str(p), "--out", str(tmp_path / "o"), "--no-progress", "--no-plots"], capsys)
+    assert code == 130 and "interrupted" in err and "Fatal" not in err, err
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert json.loads((tmp_path / "o" / "scenario.json").read_text())["master"]["end_time_s"] == 1.0
+    assert not (tmp_path / "o" / "timeseries.parts").exists()  # merged into one file
+    times = pd.read_parquet(tmp_path / "o" / "timeseries.parquet")["time"]
+    assert times.iloc[-1] == pytest.approx(0.251)  # up to the end of the step the signal arrived in
+    # the master counts the steps before the one whose observers raised (cosim/master.py)
+    assert summary["simulated_time_s"] == pytest.approx(times.iloc[-1] - 1e-3)
+    assert signal.getsignal(signal.SIGTERM) is not None  # handlers restored after the command
+
+
+@pytest.mark.parametrize("value", ["[1", "*nowhere", "{a: [1, 2}"])
+def test_run_bad_set_yaml_exits_2(value: str, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    p = write(tmp_path, "master: {end_time_s: 1}\nroad: {type: flat}\n")
+    code, _, err = run_cli(["run", str(p), "--set", f"master.end_time_s={value}", "--out", str(tmp_path / "o")],
+                           capsys)
+    assert code == 2 and "not valid YAML" in err and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("where", ["/proc/cosim-out", "a_file/below", "a_file"])
+def test_run_unwritable_out_exits_2_before_running(where: str, fakes: None, built_fmu: Path, tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch,
+                                                  capsys: pytest.CaptureFixture) -> None:
+    (tmp_path / "a_file").write_text("mine")
+    target = where if where.startswith("/") else str(tmp_path / where)
+    monkeypatch.setattr(cosim.run, "run_scenario", lambda *a, **k: pytest.fail("ran despite a bad --out"))
+    p = write(tmp_path, f"master: {{end_time_s: 0.1}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n")
+    code, _, err = run_cli(["run", str(p), "--out", target, "--no-progress"], capsys)
+    assert code == 2 and f"--out {target}" in err and "Traceback" not in err, err
+    assert (tmp_path / "a_file").read_text() == "mine"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_real_run_signalled_mid_run_keeps_its_results(sig: str, tmp_path: Path) -> None:
+    """`cosim run` of the shipped trapezoid (FMU + PyBullet) in its own process, signalled
+    once the master loop streams rows (what `timeout` or a scheduler does): exit 130,
+    summary.json says interrupted at the time the merged time series ends."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import pandas as pd
+
+    out = tmp_path / "o"
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(root / "scenarios" / "trapezoid.yaml"),
+                             "--out", str(out), "--no-progress", "--no-plots"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not any((out / "timeseries.parts").glob("*")) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+    time.sleep(0.5)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted", summary["message"]
+    df = pd.read_parquet(out / "timeseries.parquet")
+    h = summary["master"]["macro_step_s"]  # the master counts the steps before the interrupted boundary
+    assert df["time"].iloc[-1] == pytest.approx(summary["simulated_time_s"] + h)
+    assert (out / "scenario.json").exists() and "Traceback" not in err

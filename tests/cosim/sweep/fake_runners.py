@@ -9,7 +9,8 @@ import os
 import time
 from pathlib import Path
 
-__all__ = ["base_scenario", "always_die_on_3mm_runner", "analytic_ef", "echo_runner", "fail_on_3mm_runner", "die_once_runner", "stamp_runner"]
+__all__ = ["base_scenario", "always_die_on_3mm_runner", "analytic_ef", "echo_runner", "fail_on_3mm_runner",
+           "die_once_runner", "slow_runner", "stamp_runner"]
 
 
 def analytic_ef(d: float, length: float) -> float:
@@ -45,6 +46,12 @@ def stamp_runner(data: dict, out_dir: Path) -> dict:
     (out_dir / "stamp.txt").write_text(stamp)
     s["stamp"] = stamp
     return s
+
+
+def slow_runner(data: dict, out_dir: Path) -> dict:
+    """echo_runner after 0.2 s per mm of pipe diameter (cases finish one after another)."""
+    time.sleep(200.0 * _params(data)["pipe_diameter"])
+    return echo_runner(data, out_dir)
 
 
 def die_once_runner(data: dict, out_dir: Path) -> dict:

@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from cosim import cli
+from cosim.sweep import read_results
 from fake_runners import analytic_ef, base_scenario
 
 D = "units.hydraulics.parameters.pipe_diameter"
@@ -156,3 +157,42 @@ def test_unwritable_out_is_exit_2(tmp_path, sweep_file, monkeypatch, capsys, whe
     assert _main(monkeypatch, argv) == 2
     err = capsys.readouterr().err
     assert f"--out {target}" in err and "Traceback" not in err
+
+
+def test_sigterm_mid_sweep_keeps_the_rows_done_and_resume_completes(tmp_path, sweep_file, dask_client, monkeypatch,
+                                                                    capsys):
+    """SIGTERM (what `timeout` sends) once a case is in sweep.csv: exit 130, every row on
+    disk complete, and --resume runs only the cases that were not done."""
+    import os
+    import signal
+    import threading
+    import time
+
+    spec = yaml.safe_load(sweep_file.read_text())
+    spec["grid"][D] = [0.001, 0.002, 0.01, 0.015]  # 0.2, 0.4, 2 and 3 s on two workers
+    sweep_file.write_text(yaml.safe_dump(spec, sort_keys=False))
+    out = tmp_path / "res"
+    argv = ["sweep", str(sweep_file), "--out", str(out), "--scheduler", dask_client.scheduler.address,
+            "--runner", "fake_runners:slow_runner", "--no-progress"]
+
+    def terminate_after_first_row():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(read_results(out)) < 1:
+            time.sleep(0.02)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    killer = threading.Thread(target=terminate_after_first_row)
+    killer.start()
+    t0 = time.monotonic()
+    code = _main(monkeypatch, argv)
+    killer.join()
+    assert code == 130 and time.monotonic() - t0 < 2.0  # did not wait for the 2 s and 3 s cases
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "--resume" in err and "Traceback" not in err
+    done = read_results(out)
+    assert 1 <= len(done) <= 2 and all(r["status"] == "ok" for r in done)
+    assert _main(monkeypatch, argv + ["--resume"]) == 0
+    assert f"{len(done)} case(s) already done, skipped" in capsys.readouterr().err
+    rows = read_results(out)
+    assert sorted(float(r[D]) for r in rows) == [0.001, 0.002, 0.01, 0.015]
+
