@@ -16,15 +16,16 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
+
+from fmus.param_checks import CheckedParameters
 
 __all__ = ["ChassisParameters"]
 
 
-class ChassisParameters(BaseModel):
-    """All parameters of the tracked chassis (frozen). Defaults are the project's reading."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
+class ChassisParameters(CheckedParameters):
+    """All parameters of the tracked chassis (frozen; NaN, inf or a value outside a field's
+    bounds is refused naming the field and its range). Defaults are the project's reading."""
 
     # --- hull (Table 4) -------------------------------------------------------------
     hull_mass_kg: float = Field(1250.0, gt=0, description="sprung half-vehicle mass (Table 4); the 6 x 20 kg wheel assemblies come on top")

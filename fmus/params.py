@@ -12,8 +12,9 @@ import math
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
+from fmus.param_checks import CheckedParameters
 from fmus.physics.interface import consistency_problems
 from fmus.physics.layout import PARAMETER_NAMES
 
@@ -38,10 +39,9 @@ def _f(default: float, unit: str, description: str, *, gt: float | None = 0.0,
                  json_schema_extra={"unit": unit}, **kwargs)
 
 
-class CircuitParameters(BaseModel):
-    """Every physical and numerical parameter of the circuit, with units in the docs."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
+class CircuitParameters(CheckedParameters):
+    """Every physical and numerical parameter of the circuit, with units in the docs (frozen;
+    NaN, inf or a value outside a field's bounds is refused naming the field and its range)."""
 
     # cylinder (Table 3) and gas spring (Table 1)
     bore_diameter: float = _f(_BORE, "m", "Cylinder inner diameter, gas acts on its full area (Table 3)")
