@@ -93,11 +93,15 @@ def test_fmu_rollback_equals_replay(sample_fmus):
     assert first == again
 
 
-def test_iterative_on_fmus_matches_exact(sample_fmus):
-    """Iterative with rollback of both FMUs: converges every step; error vs exact below jacobi's."""
-    e_it, _ = run(sample_fmus, 2e-3, t_end=1.0, algorithm="iterative", extrapolation="linear", feedthrough=["spring"])
-    e_j, _ = run(sample_fmus, 2e-3, t_end=1.0, extrapolation="linear", feedthrough=["spring"])
-    assert e_it < e_j
+def test_iterative_on_fmus_converges_to_the_exact_oscillator(sample_fmus):
+    """Iterative with rollback of both FMUs, against the closed-form oscillator: converged
+    every step, the coupling error is gone and the error falls at second order with the
+    step (ratio ~4 per halving), where jacobi/constant's falls at first order."""
+    e_it = [run(sample_fmus, h, t_end=1.0, algorithm="iterative", extrapolation="linear", feedthrough=["spring"])[0]
+            for h in (4e-3, 2e-3)]
+    p = math.log2(e_it[0] / e_it[1])
+    assert 1.8 <= p <= 2.2, (e_it, p)
+    assert e_it[1] < 1e-4 * X0  # 2 ms steps on a 0.8 s period
 
 
 def test_discard_is_a_clean_stop_with_time_and_partial_results(sample_fmus, tmp_path):

@@ -6,7 +6,10 @@ coupling diverges (c h / m = 5), and of two masses joined by a soft spring, more
 accurate than gauss-seidel at equal step; an elastic wall contact, whose
 exact rebound speed equals the impact speed (energy conserved), with and without the
 step refinement; the scripted unit's exact closed-loop step under a law against the
-same system written as one LTI unit; capability errors naming the unit.
+same system written as one LTI unit; capability errors naming the unit; ``jacobian: full``
+against the exact solution of two masses cross-coupled by a spring (to round-off, where
+``ports`` leaves the cross terms out), ``refresh_every`` against the probe count its
+definition gives and a DOP853 reference of a hardening (nonlinear) coupling spring.
 """
 from __future__ import annotations
 
@@ -178,4 +181,113 @@ def test_capabilities_are_checked_with_the_unit_named() -> None:
         Master(s2, algorithm=LinearImplicit(receiver="wall"), macro_step=1e-3)
     with pytest.raises(BadInput, match="jacobian"):
         LinearImplicit(jacobian="diagonal")
-    assert math.isfinite(LinearImplicit().perturbation)
+
+
+# two 20 kg masses, each on a 2e5 N/m spring to ground, joined by a coupling spring: the force
+# on each depends on both positions (cross-port terms a ports-only Jacobian leaves out)
+MC, KG, KC = 20.0, 2.0e5, 5.0e5
+
+
+class CouplingSprings(UnitBase):
+    """Stateless springs: a.force = -KG xa - fc, b.force = -KG xb + fc, fc = KC (d + cubic d^3 / d0^2),
+    d = xa - xb (N, m); cubic = 0 is linear."""
+
+    can_rollback = True
+
+    def __init__(self, cubic: float = 0.0, d0: float = 0.01) -> None:
+        self.name = "springs"
+        self.cubic, self.d0 = cubic, d0
+        self.x = [0.0, 0.0]
+
+    def variables(self):
+        return {**{f"{p}.position": VariableInfo(f"{p}.position", "input", "Real", "m") for p in "ab"},
+                **{f"{p}.force": VariableInfo(f"{p}.force", "output", "Real", "N") for p in "ab"}}
+
+    def set(self, values):
+        self.x = [float(values.get("a.position", self.x[0])), float(values.get("b.position", self.x[1]))]
+
+    def forces(self, xa: float, xb: float) -> tuple[float, float]:
+        d = xa - xb
+        fc = KC * (d + self.cubic * d**3 / self.d0**2)
+        return -KG * xa - fc, -KG * xb + fc
+
+    def get(self, names):
+        fa, fb = self.forces(*self.x)
+        return [fa if n == "a.force" else fb for n in names]
+
+    def step(self, t, h):
+        pass
+
+    def save_state(self):
+        return list(self.x)
+
+    def restore_state(self, s):
+        self.x = list(s)
+
+
+def _coupled(algorithm, h: float, *, cubic: float = 0.0, t_end: float = 0.2):
+    """(RMS position error of both masses against the monolithic reference (m), run result)."""
+    masses = LinearUnit(name="masses", a=[[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]],
+                        b=[[0, 0], [1 / MC, 0], [0, 0], [0, 1 / MC]], c=np.eye(4).tolist(), d=[[0, 0]] * 4,
+                        x0=[0.01, 0.0, 0.0, 0.0], inputs=[("a.force", "N"), ("b.force", "N")],
+                        outputs=[("a.position", "m"), ("a.velocity", "m/s"), ("b.position", "m"), ("b.velocity", "m/s")])
+    springs = CouplingSprings(cubic)
+    conns = (connect("springs.a.force", "masses.a.force") + connect("springs.b.force", "masses.b.force")
+             + connect("masses.a.position", "springs.a.position") + connect("masses.b.position", "springs.b.position"))
+    rec = MemoryRecorder()
+    res = Master(System(units=[masses, springs], connections=conns), algorithm=algorithm, macro_step=h,
+                 observers=[rec], extrapolation="constant", feedthrough=["springs"]).run(t_end)
+    assert res.ok, res.message
+    f = rec.frame()
+    y0 = np.array([0.01, 0.0, 0.0, 0.0])
+    if cubic == 0.0:
+        mono = np.array([[0, 1, 0, 0], [-(KG + KC) / MC, 0, KC / MC, 0], [0, 0, 0, 1], [KC / MC, 0, -(KG + KC) / MC, 0]])
+        ref = np.array([expm(mono * t) @ y0 for t in f["time"]])
+    else:
+        from scipy.integrate import solve_ivp
+
+        def rhs(t, y):
+            fa, fb = springs.forces(y[0], y[2])
+            return [y[1], fa / MC, y[3], fb / MC]
+
+        ref = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", rtol=1e-12, atol=1e-15, t_eval=f["time"]).y.T
+    err = float(np.sqrt(np.mean((f["masses.a.position"] - ref[:, 0]) ** 2 + (f["masses.b.position"] - ref[:, 2]) ** 2)))
+    return err, res
+
+
+def test_full_jacobian_keeps_the_cross_terms_exactly() -> None:
+    """Linear springs, constant extrapolation: with ``full`` the law is the providers' exact
+    response (u = D y), and the receiver steps exactly under a law, so the result equals the
+    matrix exponential of the monolithic system to round-off; ``ports`` pairs a.force with
+    a's outputs only and misses the coupling spring's pull from b."""
+    for h in (2e-3, 1e-3):
+        e_full, res = _coupled(LinearImplicit(receiver="masses", jacobian="full"), h)
+        e_ports, _ = _coupled(LinearImplicit(receiver="masses", jacobian="ports"), h)
+        assert e_full < 1e-12, (h, e_full)
+        assert e_ports > 1e-5, (h, e_ports)  # of a 10 mm oscillation
+
+
+def test_refresh_every_reuses_the_jacobian() -> None:
+    """On linear springs the Jacobian is constant, so refreshing it every 5 steps gives the
+    same run to round-off, at the probe count the definition gives: one prediction per step
+    plus one probe per receiver output driving the springs (2) at steps 0, 5, 10, ..."""
+    h, t_end = 1e-3, 0.2
+    n = int(round(t_end / h))
+    e1, r1 = _coupled(LinearImplicit(receiver="masses", jacobian="full", refresh_every=1), h, t_end=t_end)
+    e5, r5 = _coupled(LinearImplicit(receiver="masses", jacobian="full", refresh_every=5), h, t_end=t_end)
+    assert abs(e5 - e1) < 1e-12
+    assert r1.algorithm["refinements"] == r5.algorithm["refinements"] == 0
+    assert r1.algorithm["probes_total"] == n + 2 * n
+    assert r5.algorithm["probes_total"] == n + 2 * math.ceil(n / 5)
+
+
+def test_stale_jacobian_still_converges_on_a_nonlinear_provider() -> None:
+    """A hardening coupling spring (stiffness doubles at 10 mm): against a DOP853 reference,
+    refresh_every = 10 converges as the step falls (the staleness spans less time) but costs
+    accuracy against a fresh Jacobian every step at equal step."""
+    e_stale = {h: _coupled(LinearImplicit(receiver="masses", jacobian="full", refresh_every=10), h, cubic=1.0,
+                           t_end=0.1)[0] for h in (1e-3, 2.5e-4)}
+    e_fresh, _ = _coupled(LinearImplicit(receiver="masses", jacobian="full"), 2.5e-4, cubic=1.0, t_end=0.1)
+    assert e_stale[2.5e-4] < 0.2 * e_stale[1e-3], e_stale
+    assert e_fresh < e_stale[2.5e-4], (e_fresh, e_stale)
+    assert e_fresh < 1e-4  # of a 10 mm oscillation

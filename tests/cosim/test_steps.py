@@ -77,7 +77,9 @@ def test_iterative_without_rollback_is_refused() -> None:
     res = run_study(sc, macro_steps=[1e-3], algorithms=["jacobi", "iterative"], reference=("jacobi", "constant", 1e-3),
                     units_factory=lambda s: fake_units(s, z0_m=0.01, can_rollback=False))
     by = {r["algorithm"]: r for r in res.rows}
-    assert by["jacobi"]["status"] == "ok" and by["jacobi"]["error"] == 0.0
+    # (jacobi's error here is against itself, the reference: the error itself is checked by
+    # test_normalised_rms_error_of_shifted_sines and test_convergence_order_*)
+    assert by["jacobi"]["status"] == "ok"
     assert by["iterative"]["status"] == "refused" and "cannot save and restore" in by["iterative"]["message"]
     with pytest.raises(BadInput, match="--reference"):
         run_study(sc, macro_steps=[1e-3], algorithms=["jacobi"],

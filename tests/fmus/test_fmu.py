@@ -38,16 +38,27 @@ def test_every_real_declares_a_defined_unit(hydro_fmu):
     assert missing == []
 
 
-def test_force_depends_only_on_its_own_cylinder(hydro_fmu):
+def test_declared_dependencies_match_a_probe_of_the_outputs(instance, hydro_fmu):
+    """The model structure declares each cylinder force as depending on exactly its own
+    displacement and velocity, and tension.force on no input. Checked against a probe:
+    changing one input of an initialised instance (no step) moves exactly the forces
+    declared to depend on it."""
     from fmpy import read_model_description
 
     md = read_model_description(str(hydro_fmu))
-    for out in md.outputs:
-        if out.variable.name == "cylinder[3].force":
-            assert sorted(v.name for v in out.dependencies) == ["cylinder[3].displacement",
-                                                                  "cylinder[3].velocity"]
-        if out.variable.name == "tension.force":
-            assert out.dependencies == []
+    deps = {o.variable.name: sorted(v.name for v in o.dependencies) for o in md.outputs}
+    forces = CYL_F + ["tension.force"]
+    assert set(forces) <= set(deps)
+    for i in range(1, 7):
+        assert deps[f"cylinder[{i}].force"] == [f"cylinder[{i}].displacement", f"cylinder[{i}].velocity"]
+    assert deps["tension.force"] == []
+    inst = instance().init()
+    base = inst.real(*forces)
+    for name in CYL_X + CYL_V + ["tension.displacement", "tension.velocity"]:
+        inst.set(**{name: 0.004 if name.endswith("displacement") else 0.05})
+        moved = {f for f, a, b in zip(forces, base, inst.real(*forces)) if a != b}
+        inst.set(**{name: 0.0})
+        assert moved == {f for f in forces if name in deps[f]}, name
 
 
 def _drive(step, n_steps, h):
@@ -118,8 +129,19 @@ def test_parameters_reach_the_physics(instance):
     inst.set(**{n: x for n in CYL_X})
     for n in range(20):
         inst.fmu.doStep(currentCommunicationPoint=n * 1e-3, communicationStepSize=1e-3)
-    p_gas, p_oil = inst.real("cylinder[1].p_gas", "cylinder[1].p_oil")
+    p_gas, p_oil, force, friction, stop, flow = inst.real(
+        "cylinder[1].p_gas", "cylinder[1].p_oil", "cylinder[1].force", "cylinder[1].friction_force",
+        "cylinder[1].stop_force", "cylinder[1].oil_flow")
     assert p_gas == pytest.approx(801325.0 * (length / (length - x)) ** 1.3, rel=1e-12)
+    # The annulus grew by A2 x at once (no velocity given): more than the pipe refills in
+    # 20 ms, so the chamber still holds a cavity at the cavitation pressure.
+    p = CircuitParameters()
+    a2 = math.pi / 4 * (p.bore_diameter**2 - p.rod_diameter**2)
+    assert a2 * x > abs(flow) * 0.02
+    assert p_oil == p.cavitation_pressure
+    # README's force law: gas on the full bore, oil on the annulus, both against ambient
+    patm = p.ambient_pressure
+    assert force == pytest.approx((p_gas - patm) * a1 - (p_oil - patm) * a2 + friction + stop, rel=1e-12)
 
 
 def test_invalid_parameters_fail_initialisation(instance):

@@ -6,7 +6,6 @@ acceleration estimate matching the analytic derivative of the shaker command.
 """
 from __future__ import annotations
 
-import math
 import shutil
 
 import numpy as np
@@ -134,4 +133,7 @@ def test_cli_exit_code_2_on_bad_data(good, tmp_path, capsys):
     with pytest.raises(BadInput) as e:
         args.func(args)
     assert e.value.exit_code == 2 and "experiment.yaml" in str(e.value)
-    assert math.isfinite(e.value.exit_code)
+    from cosim.cli import main  # and the dispatcher turns it into exit 2 with the message
+
+    assert main(["diagnose", str(d), "--quiet"]) == 2
+    assert "experiment.yaml" in capsys.readouterr().err
