@@ -96,6 +96,22 @@ def test_energy_correction_reduces_drift(extrapolation):
     assert d1 < d0 / 2, f"drift without {d0:.3e}, with {d1:.3e}"
 
 
+def test_signal_correction_makes_held_forces_second_order():
+    """mode="signal" feeds back the impulse and displacement the held inputs missed. Against
+    the exact solution, jacobi/constant then converges at second order (plain: first) and is
+    far more accurate, and the undamped system's energy (conserved exactly) drifts far less."""
+    errs, drift = [], []
+    for h in (5e-3, 2.5e-3):
+        f, _ = run_two_mass(h=h, t_end=5.0, correction=EnergyCorrection(mode="signal"))
+        errs.append(rms_error(f))
+        drift.append(energy_drift(f))
+    plain = [run_two_mass(h=h, t_end=5.0)[0] for h in (5e-3, 2.5e-3)]
+    assert 1.8 <= order(*errs) <= 2.2, errs
+    assert order(rms_error(plain[0]), rms_error(plain[1])) < 1.6
+    assert errs[0] < 0.2 * rms_error(plain[0])
+    assert drift[0] < 0.01 * energy_drift(plain[0])
+
+
 def test_interface_residual_tracks_the_energy_error():
     """The interface's running energy error equals the total energy change (the only source
     of energy in an undamped split system is the coupling), to within the residual's
