@@ -95,8 +95,9 @@ def load_bounded(text: str, *, where: str, what: str = "") -> Any:
 
     where: the file (or argument) for messages; what: location inside it ('' = the top).
     """
-    loader = Yaml12Loader(text)
+    loader = None
     try:
+        loader = Yaml12Loader(text)  # the reader refuses control characters here already
         deep = _too_deep(text)
         if deep is not None:
             raise ScenarioError(where, [Problem(what, f"nested deeper than {MAX_DEPTH} levels", deep)])
@@ -114,7 +115,8 @@ def load_bounded(text: str, *, where: str, what: str = "") -> Any:
     except yaml.YAMLError as exc:
         raise ScenarioError(where, [Problem(what, f"not valid YAML: {exc}")]) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def read_text(path: str | Path, *, where: str, what: str = "") -> str:
