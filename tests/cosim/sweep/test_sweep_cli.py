@@ -25,6 +25,14 @@ def sweep_file(tmp_path):
     return path
 
 
+@pytest.fixture
+def no_plots(monkeypatch):
+    """Skip the sweep's PNGs (seconds each) where a test does not look at them."""
+    from cosim.sweep import plots
+
+    monkeypatch.setattr(plots, "plot_sweep", lambda out_dir, swept: [])
+
+
 def _main(monkeypatch, argv):
     monkeypatch.setattr(cli, "COMMAND_MODULES", ["cosim.commands.sweep"])
     return cli.main(argv)
@@ -79,7 +87,7 @@ def _snapshot(folder):
     return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
-def test_resume_with_a_changed_definition_refuses_and_changes_nothing(tmp_path, sweep_file, dask_client,
+def test_resume_with_a_changed_definition_refuses_and_changes_nothing(no_plots, tmp_path, sweep_file, dask_client,
                                                                      monkeypatch, capsys):
     """--resume compares each done case's whole scenario, not only the columns: a changed
     `set` value (end time 1.5 -> 2.0 s), a changed base scenario and a changed input file
@@ -121,8 +129,8 @@ def test_resume_with_a_changed_definition_refuses_and_changes_nothing(tmp_path, 
     assert "2 case(s) already done, skipped" in capsys.readouterr().err
 
 
-def test_resume_with_other_swept_values_refuses_before_writing(tmp_path, sweep_file, dask_client, monkeypatch,
-                                                               capsys):
+def test_resume_with_other_swept_values_refuses_before_writing(no_plots, tmp_path, sweep_file, dask_client,
+                                                               monkeypatch, capsys):
     """A sweep file whose grid no longer holds a case done in the folder is refused (its
     row would sit under a sweep.yaml that does not define it), the files unchanged."""
     out = tmp_path / "res"
@@ -159,8 +167,8 @@ def test_unwritable_out_is_exit_2(tmp_path, sweep_file, monkeypatch, capsys, whe
     assert f"--out {target}" in err and "Traceback" not in err
 
 
-def test_sigterm_mid_sweep_keeps_the_rows_done_and_resume_completes(tmp_path, sweep_file, dask_client, monkeypatch,
-                                                                    capsys):
+def test_sigterm_mid_sweep_keeps_the_rows_done_and_resume_completes(no_plots, tmp_path, sweep_file, dask_client,
+                                                                    monkeypatch, capsys):
     """SIGTERM (what `timeout` sends) once a case is in sweep.csv: exit 130, every row on
     disk complete, and --resume runs only the cases that were not done."""
     import os
