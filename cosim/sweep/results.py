@@ -140,7 +140,7 @@ def _differences(old: Any, new: Any, path: str = "", out: list[str] | None = Non
     elif isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
         for i, (a, b) in enumerate(zip(old, new)):
             _differences(a, b, f"{path}.{i}" if path else str(i), out, limit)
-    elif old != new:
+    elif old != new and not (isinstance(old, float) and isinstance(new, float) and math.isnan(old) and math.isnan(new)):
         out.append(f"{path or '(the whole scenario)'}: {_short(old)} -> {_short(new)}")
     return out
 
