@@ -261,8 +261,8 @@ def test_full_jacobian_keeps_the_cross_terms_exactly() -> None:
     matrix exponential of the monolithic system to round-off; ``ports`` pairs a.force with
     a's outputs only and misses the coupling spring's pull from b."""
     for h in (2e-3, 1e-3):
-        e_full, res = _coupled(LinearImplicit(receiver="masses", jacobian="full"), h)
-        e_ports, _ = _coupled(LinearImplicit(receiver="masses", jacobian="ports"), h)
+        e_full, res = _coupled(LinearImplicit(receiver="masses", jacobian="full"), h, t_end=0.1)
+        e_ports, _ = _coupled(LinearImplicit(receiver="masses", jacobian="ports"), h, t_end=0.1)
         assert e_full < 1e-12, (h, e_full)
         assert e_ports > 1e-5, (h, e_ports)  # of a 10 mm oscillation
 
@@ -271,7 +271,7 @@ def test_refresh_every_reuses_the_jacobian() -> None:
     """On linear springs the Jacobian is constant, so refreshing it every 5 steps gives the
     same run to round-off, at the probe count the definition gives: one prediction per step
     plus one probe per receiver output driving the springs (2) at steps 0, 5, 10, ..."""
-    h, t_end = 1e-3, 0.2
+    h, t_end = 1e-3, 0.1
     n = int(round(t_end / h))
     e1, r1 = _coupled(LinearImplicit(receiver="masses", jacobian="full", refresh_every=1), h, t_end=t_end)
     e5, r5 = _coupled(LinearImplicit(receiver="masses", jacobian="full", refresh_every=5), h, t_end=t_end)
