@@ -204,3 +204,39 @@ def test_sigterm_mid_sweep_keeps_the_rows_done_and_resume_completes(no_plots, tm
     rows = read_results(out)
     assert sorted(float(r[D]) for r in rows) == [0.001, 0.002, 0.01, 0.015]
 
+
+
+@pytest.mark.slow
+def test_timeout_terminating_the_whole_process_group(tmp_path, sweep_file):
+    """What `timeout` does: SIGTERM to the command's whole process group, its own dask
+    workers included. The client still ends with exit 130, no traceback, and the rows it
+    had written intact; --resume then completes the sweep."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    spec = yaml.safe_load(sweep_file.read_text())
+    spec["grid"][D] = [0.001, 0.002, 0.02, 0.03]
+    sweep_file.write_text(yaml.safe_dump(spec, sort_keys=False))
+    out = tmp_path / "res"
+    here = Path(__file__).resolve().parent
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(here), os.environ.get("PYTHONPATH", "")])}
+    argv = [sys.executable, "-m", "cosim.cli", "sweep", str(sweep_file), "--out", str(out), "--workers", "2",
+            "--runner", "fake_runners:slow_runner", "--no-progress"]
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None and len(read_results(out)) < 1:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    done = read_results(out)
+    assert 1 <= len(done) <= 2 and all(r["status"] == "ok" for r in done)
+    again = subprocess.run(argv + ["--resume"], env=env, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert sorted(float(r[D]) for r in read_results(out)) == [0.001, 0.002, 0.02, 0.03]
