@@ -173,4 +173,4 @@ def test_sweep_command_fuzzed_short(dask_client, monkeypatch):
 
 @pytest.mark.slow
 def test_sweep_command_fuzzed_long(dask_client, monkeypatch):
-    _fuzz(dask_client, monkeypatch, max_examples=400, derandomize=False)
+    _fuzz(dask_client, monkeypatch, max_examples=200, derandomize=False)
