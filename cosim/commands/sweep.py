@@ -13,8 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-
-from cosim.commands.options import load_runner, parse_overrides
+from cosim.commands.options import load_runner, parse_sets, writable_folder
 from cosim.errors import BadInput
 
 __all__ = ["register", "run"]
@@ -56,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     default = args.runner == DEFAULT_RUNNER
     where = str(args.sweep)
     spec = load_sweep(args.sweep)
-    extra = parse_overrides(args.overrides)
+    extra = parse_sets(args.overrides)
     if extra:
         clash = sorted(set(extra) & set(spec.swept_paths()))
         if clash:
@@ -75,18 +74,22 @@ def run(args: argparse.Namespace) -> int:
 
         cases = prepare_cases(cases, where=where)
 
-    out = args.out or Path("runs") / "sweeps" / args.sweep.stem
+    out = writable_folder(args.out or Path("runs") / "sweeps" / args.sweep.stem)
     print(f"cosim sweep: {len(cases)} case(s) -> {out}", file=sys.stderr)
-    if args.resume or not (Path(out) / "sweep.csv").exists():
-        Path(out).mkdir(parents=True, exist_ok=True)
-        (Path(out) / "sweep.yaml").write_text(args.sweep.read_text())  # what produced these results
-        from cosim.sweep.results import git_provenance
+    from cosim.sweep.results import code_version
 
-        prov = git_provenance(Path(__file__).resolve().parent)
-        if prov:
-            (Path(out) / "provenance.txt").write_text(prov + "\n")
-    outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
-                        workers=args.workers, resume=args.resume, progress=not args.no_progress)
+    # what produced these results, written once the folder is checked (never on a refused --resume)
+    record = {"sweep.yaml": args.sweep.read_text(encoding="utf-8"), "provenance.txt": code_version() + "\n"}
+    try:
+        outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
+                            workers=args.workers, resume=args.resume, progress=not args.no_progress, record=record)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: every row written so far is complete and flushed
+        from cosim.sweep.results import read_results
+
+        done = sum(r["status"] == "ok" for r in read_results(out))
+        print(f"cosim sweep: interrupted; {done} case(s) done in {Path(out) / 'sweep.csv'}; "
+              "continue with --resume", file=sys.stderr)
+        return 130
     try:
         plot_sweep(out, spec.swept_paths())
     except Exception as exc:  # noqa: BLE001 - a plot must not turn finished results into a failure
