@@ -18,7 +18,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from fmus.param_checks import CheckedParameters
+from paramcheck import CheckedParameters
 
 __all__ = ["ChassisParameters", "UNSTATED_RANGES"]
 

@@ -96,6 +96,7 @@ class RunSummary:
     ride_window_s: list[float | None] = field(default_factory=list)
     out_dir: str | None = None
     files: dict[str, str] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)  # what a run that finished still got wrong (e.g. a mapping sign)
     series: Any = None  # in-memory columns asked for by the caller (keep_series), not serialised
 
     @property
@@ -322,11 +323,14 @@ def run_scenario(
                     u.terminate()
     status = {"completed": "ok", "interrupted": "interrupted"}.get(result.status, "failed")
     message = result.message
+    warnings: list[str] = []
     if watch.tripped:
         status = "diverged"
         hint = signs.hint() if signs else ""
         if hint:
             message = f"{message}; {hint}"
+    elif signs is not None and (w := signs.warning()):
+        warnings.append(w)
     if out is not None and result.error is not None and result.status == "failed":
         log = _write_log(out, result)
         if log is not None and not isinstance(result.error, CosimError):
@@ -340,6 +344,7 @@ def run_scenario(
         scenario=scenario.display_name,
         status=status,
         message=message,
+        warnings=warnings,
         stop_reason=result.status,
         EF=ridesum["EF"], CF_BA=ridesum["CF_BA"], CF_BD=ridesum["CF_BD"], CF_AA=ridesum["CF_AA"],
         CF_PA=ridesum["CF_PA"], peak_bounce_acc=ridesum["peak_bounce_acc"],

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field, model_validator
 
-from fmus.param_checks import CheckedParameters
+from paramcheck import CheckedParameters
 from fmus.physics.interface import consistency_problems
 from fmus.physics.layout import PARAMETER_NAMES
 

@@ -24,6 +24,7 @@ RULES = {
     "fmus/slave/": {"chassis"},
     "fmus/": {"cosim"},
     "chassis/": {"cosim", "fmus"},
+    "paramcheck/": {"cosim", "fmus", "chassis"},
 }
 
 
@@ -52,7 +53,7 @@ def _rule(rel: str) -> set[str]:
     return banned
 
 
-@pytest.mark.parametrize("package", ["fmus", "chassis"])
+@pytest.mark.parametrize("package", ["fmus", "chassis", "paramcheck"])
 def test_lower_packages_import_nothing_above_them(package: str) -> None:
     bad = []
     for path in sorted((ROOT / package).rglob("*.py")):

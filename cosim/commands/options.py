@@ -35,20 +35,32 @@ def parse_sets(items: list[str], *, flag: str = "--set") -> dict[str, Any]:
 
 
 def writable_folder(path: Path, *, flag: str = "--out") -> Path:
-    """``path`` as a folder this process can write into, created if absent.
+    """``path`` checked as a folder this process can write into; nothing is left behind.
 
     BadInput (exit 2) naming ``flag`` when it is a file, lies below a file, or cannot be
-    created or written (a read-only or virtual file system such as /proc).
+    created or written (a read-only or virtual file system such as /proc). Folders the
+    check had to create are removed again, so a scenario refused afterwards leaves no trace.
     """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise BadInput(f"{flag} {path}: exists and is not a folder")
+    created = []
+    probe = path
+    while not probe.exists():
+        created.append(probe)
+        probe = probe.parent
     try:
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path):
             pass
     except OSError as exc:
         raise BadInput(f"{flag} {path}: cannot write there ({exc.strerror or exc}); choose a writable folder") from None
+    finally:
+        for d in created:  # innermost first
+            try:
+                d.rmdir()
+            except OSError:
+                break
     return path
 
 

@@ -43,6 +43,8 @@ def _run(args: argparse.Namespace) -> int:
     summary = run_scenario(scenario, out, progress=not args.no_progress, plots=not args.no_plots,
                            observers=[StepBoundary()])  # Ctrl-C / SIGTERM stop between two steps
     print(_report(summary, out))
+    for w in summary.warnings:
+        print(f"cosim run: warning: {w}", file=sys.stderr)
     if summary.status == "interrupted":
         print(f"cosim run: interrupted; partial results in {out}", file=sys.stderr)
         return 130

@@ -76,10 +76,11 @@ def run(args: argparse.Namespace) -> int:
 
     out = writable_folder(args.out or Path("runs") / "sweeps" / args.sweep.stem)
     print(f"cosim sweep: {len(cases)} case(s) -> {out}", file=sys.stderr)
-    from cosim.sweep.results import code_version
+    from cosim.sweep.results import code_version, git_provenance
 
     # what produced these results, written once the folder is checked (never on a refused --resume)
-    record = {"sweep.yaml": args.sweep.read_text(encoding="utf-8"), "provenance.txt": code_version() + "\n"}
+    git = git_provenance(Path(__file__).resolve().parent) or "no git commit known"
+    record = {"sweep.yaml": args.sweep.read_text(encoding="utf-8"), "provenance.txt": f"{code_version()}; {git}\n"}
     try:
         outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
                             workers=args.workers, resume=args.resume, progress=not args.no_progress, record=record)

@@ -122,6 +122,16 @@ class PortSignCheck(Observer):
             out.append(float(coef[1]))
         return out
 
+    def warning(self) -> str | None:
+        """For a run that did not diverge: the mapping entries of ports whose force fell with
+        compression (a model that ran, but with the suspension turned around), else None."""
+        bad = [p for p, s in zip(self.ports, self.slopes()) if s is not None and s < 0]
+        if not bad:
+            return None
+        return (f"{len(bad)} mapped cylinder force(s) fell as their compression rose (a compression-positive "
+                f"force rises with compression): likely a sign in the mapping; check {bad[0].force_entry} and "
+                f"{bad[0].displacement_entry}")
+
     def hint(self) -> str:
         """The likely cause of a divergence in the mapping's signs, for the run's message."""
         slopes = self.slopes()

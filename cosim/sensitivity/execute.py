@@ -222,7 +222,7 @@ class _Runner:
     def run(self, cases: Sequence[Case]) -> dict[str, dict[str, Any] | None]:
         if cases:
             res = run_sweep(cases, self.out, swept_paths=self.study.columns(), runner=self.runner,
-                            client=self.client, resume=True, progress=self.progress)
+                            client=self.client, resume=True, progress=self.progress, partial=True)
             self.outcome.ran += len(res.rows)
             self.outcome.skipped += len(res.skipped)
             self.outcome.failed += [f"{r['case']}: {r['status']}" for r in res.failed]

@@ -124,6 +124,7 @@ def run_sweep(
     retries: int = 2,
     on_row: Callable[[dict[str, str]], None] | None = None,
     record: Mapping[str, str] | None = None,
+    partial: bool = False,
 ) -> SweepOutcome:
     """Run ``cases`` on dask and write ``out_dir/sweep.csv`` and ``out_dir/cases/*``.
 
@@ -135,13 +136,14 @@ def run_sweep(
     on_row: called with each row as it is written; record: file name -> text written
     into out_dir once the folder is checked (the sweep file, its provenance). On resume
     the cases already done must have the definitions of ``cases`` (ResultStore), else
-    BadInput before anything is written.
+    BadInput before anything is written; partial: ``cases`` are a part of the store
+    (ResultStore's partial, for a study's stages sharing one folder).
     """
     from dask.distributed import Client, as_completed
     from tqdm import tqdm
 
     t0 = time.perf_counter()
-    store = ResultStore(out_dir, swept_paths, resume=resume, cases=list(cases), record=record)
+    store = ResultStore(out_dir, swept_paths, resume=resume, cases=list(cases), record=record, partial=partial)
     todo = [c for c in cases if c.case_id not in store.done]
     skipped = [c.case_id for c in cases if c.case_id in store.done]
     rows: list[dict[str, str]] = []

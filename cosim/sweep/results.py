@@ -92,17 +92,36 @@ def read_results(out_dir: str | Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+_SOURCE_DIGEST: list[str] = []
+
+
+def source_digest() -> str:
+    """sha256 (12 hex digits) of the Python sources of the packages that compute a case
+    (cosim, fmus, chassis, paramcheck): equal exactly when the code is equal, whatever
+    git says (a docs-only commit keeps it; an uncommitted edit changes it). Once per process."""
+    if not _SOURCE_DIGEST:
+        import hashlib
+
+        root = Path(__file__).resolve().parents[2]
+        h = hashlib.sha256()
+        for pkg in ("cosim", "fmus", "chassis", "paramcheck"):
+            for f in sorted((root / pkg).rglob("*.py")):
+                h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+        _SOURCE_DIGEST.append(h.hexdigest()[:12])
+    return _SOURCE_DIGEST[0]
+
+
 def code_version() -> str:
-    """'hydrocosim 0.1.0, commit abc1234' (+ ' with uncommitted changes'): the code that
-    computes a case, recorded in its case.json and compared by --resume."""
+    """'hydrocosim 0.1.0, source 1a2b3c4d5e6f': the code that computes a case (the digest of
+    its sources), recorded in its case.json and compared by --resume; provenance.txt adds
+    the git commit for people."""
     import importlib.metadata
 
     try:
         version = importlib.metadata.version("hydrocosim")
     except importlib.metadata.PackageNotFoundError:
         version = "unknown"
-    prov = git_provenance(Path(__file__).resolve().parent)
-    return f"hydrocosim {version}" + (f", {prov}" if prov else "")
+    return f"hydrocosim {version}, source {source_digest()}"
 
 
 def input_digests(data: Any, cache: dict[str, str] | None = None) -> dict[str, str]:
@@ -166,10 +185,15 @@ class ResultStore:
     content, swept values), the digests of the files it reads, and the code version;
     anything else is refused (BadInput naming what differs) before anything is written.
     record: files written into out_dir once those checks pass (sweep.yaml, provenance.txt).
+    partial: ``cases`` are a part of what the folder holds (a content-addressed store that
+    several stages of a study fill): done cases not among them are kept, not refused;
+    those among them are still checked.
     """
 
     def __init__(self, out_dir: str | Path, swept_paths: list[str], *, resume: bool,
-                 cases: list[Case] | None = None, record: Mapping[str, str] | None = None) -> None:
+                 cases: list[Case] | None = None, record: Mapping[str, str] | None = None,
+                 partial: bool = False) -> None:
+        self.partial = partial
         self.out_dir = Path(out_dir)
         self.columns = csv_columns(swept_paths)
         self.csv_path = self.out_dir / "sweep.csv"
@@ -220,7 +244,8 @@ class ResultStore:
             case = by_id.get(cid)
             folder = self.out_dir / "cases" / cid
             if case is None:
-                problems.append(f"{cid}: done in sweep.csv but not a case of this sweep file")
+                if not self.partial:
+                    problems.append(f"{cid}: done in sweep.csv but not a case of this sweep file")
                 continue
             try:
                 stored = yaml.safe_load((folder / "scenario.yaml").read_text(encoding="utf-8"))

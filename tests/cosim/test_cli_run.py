@@ -293,7 +293,7 @@ def test_signal_inside_a_unit_step_ends_the_run_interrupted(sig: str, built_fmu:
 
     from cosim.errors import UnitError
 
-    def units(sc, fp):
+    def units(sc):
         u = fake_units(sc)
         step = u["chassis"].step
 
@@ -309,7 +309,8 @@ def test_signal_inside_a_unit_step_ends_the_run_interrupted(sig: str, built_fmu:
         return u
 
     monkeypatch.setattr(cosim.run, "build_units", units)
-    p = write(tmp_path, f"master: {{end_time_s: 1.0}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n")
+    p = write(tmp_path, f"master: {{end_time_s: 1.0}}\nroad: {{type: flat}}\nunits: {{hydraulics: {{path: {built_fmu}}}}}\n"
+             + ROAD_MODE)
     code, _, err = run_cli(["run", str(p), "--out", str(tmp_path / "o"), "--no-progress", "--no-plots"], capsys)
     assert code == 130 and "interrupted" in err and "Fatal" not in err, err
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())

@@ -150,14 +150,21 @@ def test_a_partial_swap_is_refused_naming_the_chassis_input(strut_fmu, tmp_path,
 
 def test_a_wrong_force_sign_diverges_and_names_the_mapping(strut_fmu):
     """sign: -1 on the force (a vendor that pushes the rod out counted as pulling): the suspension pulls the
-    hull down as it sinks; the run diverges and the message names the mapping entry and its sign."""
+    hull down as it sinks. On PyBullet's band integrator the wheels slam into their travel limits and the
+    run diverges: the message names the mapping entry and its sign. The numba band integrator rides the
+    limits out without exceeding the divergence bound: the run finishes, but its summary warns with the
+    same entry (a wrong model must not pass as ok without a word)."""
     mapping = dict(ONE_STRUT_MAPPING)
     mapping["cylinder[{i}].force"] = {"variable": "rod_force", "sign": -1}
-    sc = scenario_from_dict(per_cylinder(strut_fmu, mapping=mapping, end=2.0, road={"type": "flat"}, speed=0.0))
-    s = run_scenario(sc, None, plots=False)
-    assert s.status == "diverged", s.message
-    assert "likely cause: a sign in the mapping" in s.message
-    assert "units.strut{i}.mapping['cylinder[{i}].force'] (sign -1" in s.message
+    entry = "units.strut{i}.mapping['cylinder[{i}].force'] (sign -1"
+    for integrator in ("pybullet", "numba"):
+        d = per_cylinder(strut_fmu, mapping=mapping, end=2.0, road={"type": "flat"}, speed=0.0)
+        d["units"]["chassis"].setdefault("parameters", {})["band_integrator"] = integrator
+        s = run_scenario(scenario_from_dict(d), None, plots=False)
+        said = " ".join([s.message, *s.warnings])
+        assert s.status in ("diverged", "ok"), (integrator, s.status, s.message)
+        assert "likely" in said and "a sign in the mapping" in said, (integrator, said)
+        assert entry in said, (integrator, said)
 
 
 def test_vendor_parameters_are_in_the_vendors_units_and_ports_are_converted(strut_fmu):

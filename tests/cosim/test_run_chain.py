@@ -51,6 +51,8 @@ def test_chain_track_at_rest_tension_and_wheel_loads() -> None:
         "master": {"algorithm": "gauss-seidel", "macro_step_s": 1e-3, "end_time_s": WINDOW_S[1]},
         "road": {"type": "flat"},
         "speed_kmh": 0.0,
+        # every valve shut, the pump off (their start values): the tension node is closed on accumulator B
+        "hold": [f"hydraulics.{v}.command" for v in ("valve_a", "valve_b", "valve_c", "valve_d", "pump")],
     })
     names = (["time", "chassis.tension.displacement", "chassis.track.tension", "hydraulics.tension.force"]
              + [f"chassis.wheel[{i}].contact_force" for i in range(1, 7)]

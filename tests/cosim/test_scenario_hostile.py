@@ -132,7 +132,7 @@ def test_a_fraction_written_to_a_boolean_input_is_refused():
         check_scenario(sc, variables)
 
 
-@pytest.mark.parametrize("value,words", [(0.0, "greater than 0"), (-0.006, "greater than 0")])
+@pytest.mark.parametrize("value,words", [(0.0, "valid: a finite number in (0, inf) m"), (-0.006, "valid: a finite number in (0, inf) m")])
 def test_nonpositive_pipe_diameter_of_our_fmu_is_named_before_instantiation(value, words, tmp_path, capsys):
     """fmus.params' rules for our FMU's parameters, located at the field (not 'ExitInitializationMode returned Fatal')."""
     sys_path = Path(__file__).resolve().parents[1] / "vendor"

@@ -23,7 +23,7 @@ _BASE = {
     "units": {"hydraulics": {"parameters": {"pipe_diameter": 0.006, "pipe_length": 0.5, "gas_chamber_length": 0.085}},
               "chassis": {"track": "band"}},
     "params": {"x1": 0.0, "x2": 0.0, "x3": 0.0, "x4": 0.0, "a": 0.5, "b": 0.5, "c": 0.5},
-    "log": "",
+    "log_dir": "",
 }
 
 
@@ -81,9 +81,10 @@ def paper_runner(data: dict, out_dir: Path) -> dict:
 
 
 def logging_runner(data: dict, out_dir: Path) -> dict:
-    """linear_runner, appending one line per call to the file named by data['log'] (and
-    sleeping data['sleep_s'] first, so a test can kill a study mid-way)."""
+    """linear_runner, appending one line per call to calls.log in the folder data['log_dir']
+    names (and sleeping data['sleep_s'] first, so a test can kill a study mid-way). A folder,
+    not the file: --resume hashes every file a case names as one of its inputs."""
     time.sleep(float(data.get("sleep_s", 0.0)))
-    with open(data["log"], "a") as fh:
+    with open(Path(data["log_dir"]) / "calls.log", "a") as fh:
         fh.write(f"{os.getpid()} {data['params']}\n")
     return linear_runner(data, out_dir)

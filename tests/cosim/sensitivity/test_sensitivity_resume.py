@@ -26,7 +26,7 @@ def _study(tmp_path, log: Path, *, sleep_s: float = 0.0, x1=(0.0, 2.0)) -> Path:
                        "x4": {"range": [5.0, 9.0], "paths": {"params.x4": {}}}},
         "outputs": {"ride": {}},
         "stages": [{"type": "morris", "name": "screening", "trajectories": 4, "levels": 4, "seed": 2}]},
-        base_extra={"log": str(log), "sleep_s": sleep_s})
+        base_extra={"log_dir": str(log.parent), "sleep_s": sleep_s})
 
 
 def _argv(study, out, client, *extra):
