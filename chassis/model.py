@@ -52,7 +52,7 @@ from chassis.band_dynamics import OUT, P_LENGTH0, P_Z0, W_OUT, W_U, BandDynamics
 from chassis.params import ChassisParameters
 from chassis.road import Road
 from chassis.track_band import BandGeometry, band_forces, convex_vertices
-from chassis.track_chain import ChainImpl
+from chassis.track_chain import ChainImpl, ChainNumba
 from chassis.urdf import JOINT_PITCH, JOINT_WHEEL0, JOINT_X, JOINT_Z, hull_urdf
 
 __all__ = ["TrackedChassis", "Variable", "ChassisState"]
@@ -149,7 +149,9 @@ class TrackedChassis:
         self._dyn: BandDynamics | None = None
         self._cid: int | None = None
         if track == "band" and p.band_integrator == "numba":
-            self._impl: _BandNumba | _BandImpl | ChainImpl = _BandNumba(self)
+            self._impl: _BandNumba | _BandImpl | ChainImpl | ChainNumba = _BandNumba(self)
+        elif track == "chain" and p.chain_integrator == "numba":
+            self._impl = ChainNumba(self)
         else:
             self._connect()
             self._st = np.zeros(18)

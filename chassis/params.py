@@ -134,6 +134,25 @@ class ChassisParameters(BaseModel):
         "(~2x faster than multibody segments: contacts on rigid bodies are cheaper)")
     chain_segments: int = Field(12, ge=1, description="number of multibody segments the chain is cut into "
                                 "(joined by point-to-point constraints; faster than one long chain)")
+    chain_integrator: Literal["numba", "pybullet"] = Field(
+        "numba", description="what simulates the chain track: 'numba' (chassis.chain_dynamics: the same shoes, "
+        "hinges and hull multibody in the plane, hinges solved exactly, contacts as stiff spring-dampers with "
+        "Coulomb friction; a do_step in one compiled call, ~50x faster) or 'pybullet' (chassis.track_chain: "
+        "rigid contacts and hinges by PyBullet's solver, the reference; the chain_shoe_shape, "
+        "chain_maximal_coordinates, chain_segments, chain_link_max_force_n and contact_breaking_threshold_m "
+        "fields are its own)")
+    chain_contact_stiffness_n_per_m: float = Field(
+        1.0e7, gt=0, description="numba chain: penalty stiffness of every shoe contact (road, wheels, idler, "
+        "sprocket) and of the shoes' friction (steel shoe and rubber pad on concrete, steel on steel wheels): a "
+        "2.2 kN wheel load over two shoes sinks the wheel 0.2 mm; PyBullet's rigid contacts let shoes sink "
+        "~0.1-1 mm at 10 solver iterations")
+    chain_contact_damping_ns_per_m: float = Field(
+        3000.0, ge=0, description="numba chain: damping of every shoe contact, normal and tangential (~0.34 of "
+        "critical for a 2 kg shoe on one 1e7 N/m contact)")
+    chain_substep_max_s: float = Field(
+        2.5e-4, gt=0, description="numba chain: longest sub-step; a physics step is split into equal sub-steps "
+        "no longer than this (a shoe pressed between a wheel and the road by two 1e7 N/m contacts rings at "
+        "~500 Hz: explicit contacts are stable to ~0.4 ms with this damping)")
 
     @model_validator(mode="after")
     def _check(self) -> "ChassisParameters":

@@ -36,14 +36,18 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from typing import NamedTuple
 
 import numpy as np
 import pybullet as pb
 
+from chassis.chain_dynamics import ChainDynamics
 from chassis.params import ChassisParameters
+from chassis.track_band import convex_vertices
 from chassis.urdf import IDLER_TRAVEL_M, JOINT_IDLER, JOINT_PITCH, JOINT_SPROCKET, JOINT_WHEEL0, JOINT_X
 
-__all__ = ["ChainImpl", "LoopPath", "hinge_points", "closed_hinges"]
+__all__ = ["ChainImpl", "ChainNumba", "ChainStart", "LoopPath", "chain_start", "chain_velocities", "closed_hinges",
+           "hinge_points"]
 
 # state vector layout of chassis.model (X, Z, pitch, vx, vz, w, q1..q6, qd1..qd6)
 _ST_INDEX = np.array([0, 1, 2, 6, 7, 8, 9, 10, 11, 3, 4, 5, 12, 13, 14, 15, 16, 17])
@@ -192,6 +196,36 @@ def closed_hinges(p: ChassisParameters, z0: float, q0: float) -> tuple[list[tupl
     return hinge_points(LoopPath(_circles(p, z0, q0, d)), pitch, n), d
 
 
+class ChainStart(NamedTuple):
+    """Where the chain starts: hull z (m, centre of mass at rest on flat road, wheels at
+    static_compression_m, the lower run's shoes on the road), the hinge points (x, z) in chain
+    order (m), the idler position that closes the chain (m, compression positive), and the
+    sprocket's joint angle (rad, a tooth on a hinge of its arc) and rate (rad/s, turning with
+    the chain at the forward speed)."""
+
+    z0: float
+    hinges: list[tuple[float, float]]
+    idler: float
+    sprocket_angle: float
+    sprocket_rate: float
+
+
+def chain_start(p: ChassisParameters) -> ChainStart:
+    """The chain's start geometry (both integrators start from it)."""
+    q0 = p.static_compression_m
+    t = p.shoe_thickness_m
+    # hull placed so the lower run's shoes rest on the road at z = 0 (and on the wheels)
+    z0 = p.wheel_radius_m + t - p.wheel_centre_z_m - q0 + 1e-4
+    hinges, d_idler = closed_hinges(p, z0, q0)
+    # sprocket angle: a tooth on a hinge that lies on the sprocket arc
+    sx, sz = p.sprocket_x_m, z0 + p.sprocket_z_m
+    hb = min(hinges, key=lambda h: abs(math.hypot(h[0] - sx, h[1] - sz) - p.sprocket_pitch_radius_m)
+             + (0.0 if h[0] < sx else 1.0))
+    beta = math.atan2(hb[1] - sz, hb[0] - sx)
+    phi = (-beta) % (2 * math.pi / p.sprocket_teeth)
+    return ChainStart(z0, hinges, d_idler, phi, p.speed_m_per_s / p.sprocket_pitch_radius_m)
+
+
 def _segment_urdf(p: ChassisParameters, m: int) -> str:
     pitch = p.sprocket_pitch_m
     lx = pitch - _TOOTH_GAP_M
@@ -241,21 +275,13 @@ class ChainImpl:
         body = ch._body
         q0 = p.static_compression_m
         t = p.shoe_thickness_m
-        # hull placed so the lower run's shoes rest on the road at z = 0 (and on the wheels)
-        z0 = p.wheel_radius_m + t - p.wheel_centre_z_m - q0 + 1e-4
-        hinges, d_idler = closed_hinges(p, z0, q0)
+        start = chain_start(p)
+        z0, hinges, d_idler = start.z0, start.hinges, start.idler
         self.n_shoes = len(hinges)
         ch._reset_hull(z0=z0, q0=q0, vx=p.speed_m_per_s)
         pb.resetJointState(body, JOINT_IDLER, d_idler, 0.0, physicsClientId=cid)
         self.idler0 = d_idler
-        omega = p.speed_m_per_s / p.sprocket_pitch_radius_m
-        # sprocket angle: a tooth on a hinge that lies on the sprocket arc
-        sx, sz = p.sprocket_x_m, z0 + p.sprocket_z_m
-        hb = min(hinges, key=lambda h: abs(math.hypot(h[0] - sx, h[1] - sz) - p.sprocket_pitch_radius_m)
-                 + (0.0 if h[0] < sx else 1.0))
-        beta = math.atan2(hb[1] - sz, hb[0] - sx)
-        phi = (-beta) % (2 * math.pi / p.sprocket_teeth)
-        pb.resetJointState(body, JOINT_SPROCKET, phi, omega, physicsClientId=cid)
+        pb.resetJointState(body, JOINT_SPROCKET, start.sprocket_angle, start.sprocket_rate, physicsClientId=cid)
         # drive: the hull's x joint holds the speed (as for the band); the sprocket turns freely
         # with the chain, its teeth keep it meshed; traction is moved to the track's ground side
         pb.setJointMotorControl2(body, JOINT_X, pb.VELOCITY_CONTROL, targetVelocity=p.speed_m_per_s,
@@ -275,7 +301,7 @@ class ChainImpl:
         bounds = [round(k * n / nseg) for k in range(nseg + 1)]
         self.segments: list[tuple[int, int]] = []  # (body id, number of shoes)
         pitch = p.sprocket_pitch_m
-        vel, omg = _chain_velocities(hinges, p.speed_m_per_s)
+        vel, omg = chain_velocities(hinges, p.speed_m_per_s)
         for k in range(nseg):
             a, b = bounds[k], bounds[k + 1]
             m = b - a
@@ -483,7 +509,7 @@ class ChainImpl:
         return True
 
 
-def _chain_velocities(hinges: list[tuple[float, float]], v: float) -> tuple[list[tuple[float, float]], list[float]]:
+def chain_velocities(hinges: list[tuple[float, float]], v: float) -> tuple[list[tuple[float, float]], list[float]]:
     """World centre velocity (m/s) and in-plane angular velocity (rad/s, counter-clockwise) of each
     shoe when the hull moves forward at v and the chain circulates at v relative to it (the
     lower run at rest on the road)."""
@@ -511,3 +537,48 @@ def _link_point(body: int, link: int, local: tuple[float, float, float], cid: in
         ls = pb.getLinkState(body, link, physicsClientId=cid)
         pos, orn = ls[0], ls[1]
     return pb.multiplyTransforms(pos, orn, local, [0, 0, 0, 1])[0]
+
+
+class ChainNumba:
+    """The chain track on chassis.chain_dynamics (numba): shoes, hinges, contacts and the hull
+    multibody in one work vector, a do_step one compiled call; started as ChainImpl starts."""
+
+    generation = 0
+
+    def __init__(self, ch) -> None:
+        """Build the packed arrays for chassis ch (a chassis.model.TrackedChassis being built)."""
+        p = ch.params
+        start = chain_start(p)
+        hinges = start.hinges
+        n = len(hinges)
+        px, pz = ch.road.profile()
+        dyn = ChainDynamics(p, px, pz, convex_vertices(px, pz), n)
+        ch._dyn = dyn
+        ch._st, ch._u, ch._applied = dyn.st, dyn.u, dyn.applied
+        dyn.st[:6] = (0.0, start.z0, 0.0, p.speed_m_per_s, 0.0, 0.0)
+        dyn.st[6:12] = p.static_compression_m
+        dyn.g[:] = (start.idler, start.sprocket_angle, 0.0, start.sprocket_rate)
+        vel, omg = chain_velocities(hinges, p.speed_m_per_s)
+        h = np.array(hinges)
+        h1 = np.roll(h, -1, axis=0)
+        sh = dyn.shoes
+        sh[:, 0:2] = 0.5 * (h + h1)
+        sh[:, 2] = np.arctan2(h1[:, 1] - h[:, 1], h1[:, 0] - h[:, 0])
+        sh[:, 3:5] = vel
+        sh[:, 5] = omg
+        dyn.u[:] = [p.hull_mass_kg * p.gravity_m_per_s2 / 6.0] * 6 + [p.default_tension_force_n]
+        dyn.set_references(start.z0, start.idler)
+        self.dyn = dyn
+        self.n_shoes = n
+
+    def started(self) -> None:
+        """The outputs before the first step (accelerations and contact forces zero)."""
+        self.dyn.fill_outputs()
+
+    def shoe_positions(self) -> np.ndarray:
+        """World (x, z) of every shoe centre (m), in chain order."""
+        return self.dyn.shoes[:, :2].copy()
+
+    def hinge_gaps(self) -> np.ndarray:
+        """Gap (m) at every hinge: distance between the two shoe ends meeting there."""
+        return self.dyn.hinge_gaps()
