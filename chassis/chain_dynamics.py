@@ -52,10 +52,13 @@ W_G = W_OUT + N_OUT          # d, phi, d_dot, phi_dot
 W_DRIVE = W_G + 4            # x motor force of the last sub-step (N)
 W_WF = W_DRIVE + 1           # normal force sums on wheels 1..6 (N), last sub-step
 W_IDF = W_WF + 6             # resultant (fx, fz) of the shoes' forces on the idler (N)
-W_SHOES = W_IDF + 2          # N x 6: x, z, angle, vx, vz, w
-_SHOE_W = 6
-_SLOT_W = 3                  # friction slots per shoe x (feature id, xi_x, xi_z)
+W_SPF = W_IDF + 2            # ... on the sprocket (core and teeth)
+W_RDF = W_SPF + 2            # ... of the road's forces on the shoes
+W_SHOES = W_RDF + 2          # then per shoe: 6 state (x, z, angle, vx, vz, w), 2 x 3 friction slots
+_SHOE_W = 6                  # (feature id, xi_x, xi_z), 2 hinge force (the force on its front end, N)
+_SLOT_W = 3
 _SLOTS = 2
+_PER_SHOE = _SHOE_W + _SLOTS * _SLOT_W + 2
 
 # float parameters
 (P_Z0, P_D0, P_M, P_I, P_MW, P_IW, P_MI, P_II, P_MS, P_IS, P_EPS, P_G, P_ZC, P_IX, P_IZ, P_SX, P_SZ,
@@ -552,7 +555,7 @@ def _hinge_solve(sh, n, par, h, erp, dmat, umat, rhs, lam, arm):
 
 
 @numba.njit(cache=True)
-def _substep(work, sh, slots, par, road, convex, zmax, h, f_cyl, f_t, scr_mass, scr_bias, jx, jz, qv, cx, cz,
+def _substep(work, sh, slots, hf, par, road, convex, zmax, h, f_cyl, f_t, scr_mass, scr_bias, jx, jz, qv, cx, cz,
              crad, ckind, fsh, feat, nrm, pen, dmat, umat, rhs, lam, arm, cols, lamh, active):
     """One sub-step of h (s) with cylinder forces f_cyl (N) and tension cylinder force f_t (N)."""
     st = work[W_ST:W_ST + 18]
@@ -573,8 +576,8 @@ def _substep(work, sh, slots, par, road, convex, zmax, h, f_cyl, f_t, scr_mass, 
         work[W_WF + i] = 0.0
         qv[3 + i] = -f_cyl[i]
     qv[9] = -f_t
-    work[W_IDF] = 0.0
-    work[W_IDF + 1] = 0.0
+    for i in range(6):
+        work[W_IDF + i] = 0.0
     # traction moved to the track's ground side (the motor force of the last sub-step)
     qv[2] += -par[P_LEVER] * math.cos(st[2]) * work[W_DRIVE]
     _circles(st, gx, par, cx, cz, crad, ckind)
@@ -628,6 +631,8 @@ def _substep(work, sh, slots, par, road, convex, zmax, h, f_cyl, f_t, scr_mass, 
             slots[k, j, 2] = xi_z
             fx += fn * nx + ftx
             fz += fn * nz + ftz
+            work[W_RDF] += fn * nx + ftx
+            work[W_RDF + 1] += fn * nz + ftz
             tq += -r * (nx * ftz - nz * ftx)
         # hull-side discs (frictionless); teeth only near the sprocket
         near_spr = (x - sprx) ** 2 + (z - sprz) ** 2 < reach_teeth * reach_teeth
@@ -662,12 +667,18 @@ def _substep(work, sh, slots, par, road, convex, zmax, h, f_cyl, f_t, scr_mass, 
             if kind < 6:
                 work[W_WF + kind] += fn
             elif kind == 6:
-                work[W_IDF] += fn * nx
-                work[W_IDF + 1] += fn * nz
+                work[W_IDF] -= fn * nx
+                work[W_IDF + 1] -= fn * nz
+            else:
+                work[W_SPF] -= fn * nx
+                work[W_SPF + 1] -= fn * nz
         sh[k, 3] = vx + h * fx / par[P_MSH]
         sh[k, 4] = vz + h * fz / par[P_MSH]
         sh[k, 5] = om + h * tq / par[P_ISH]
     _hinge_solve(sh, n, par, h, par[P_ERP], dmat, umat, rhs, lam, arm)
+    for k in range(n):
+        hf[k, 0] = lam[k, 0] / h
+        hf[k, 1] = lam[k, 1] / h
     # hull multibody
     _mass_and_bias(st, gx, par, scr_mass, scr_bias, jx, jz)
     # every coordinate takes the shoes' forces (the x motor then supplies the traction)
@@ -765,9 +776,8 @@ def chain_do_step(work, par, road, convex, law, n, h, t, law_on, t_law):
     u = work[W_U:W_U + 7]
     applied = work[W_APPLIED:W_APPLIED + 7]
     gx = work[W_G:W_G + 4]
-    ns = (work.shape[0] - W_SHOES) // (_SHOE_W + _SLOTS * _SLOT_W)
-    sh = work[W_SHOES:W_SHOES + ns * _SHOE_W].reshape(ns, _SHOE_W)
-    slots = work[W_SHOES + ns * _SHOE_W:].reshape(ns, _SLOTS, _SLOT_W)
+    ns = (work.shape[0] - W_SHOES) // _PER_SHOE
+    sh, slots, hf = _shoe_views(work, ns)
     nsub = max(1, int(math.ceil(h / par[P_HSUB] - 1e-9)))
     hs = h / nsub
     nt = int(par[P_NTEETH])
@@ -819,12 +829,21 @@ def chain_do_step(work, par, road, convex, law, n, h, t, law_on, t_law):
             for i in range(6):
                 applied[i] += f[i]
             applied[6] += ft
-            _substep(work, sh, slots, par, road, convex, zmax, hs, f, ft, mass, bias, jx, jz, qv, cx, cz, crad,
+            _substep(work, sh, slots, hf, par, road, convex, zmax, hs, f, ft, mass, bias, jx, jz, qv, cx, cz, crad,
                      ckind, fsh, feat, nrm, pen, dmat, umat, rhs, lam, arm, cols, lamh, active)
     for i in range(7):
         applied[i] /= n * nsub
     hn = n * h
     fill_chain_outputs(work, par, (st[4] - vz0) / hn, (st[5] - w0) / hn)
+
+
+@numba.njit(cache=True)
+def _shoe_views(work, ns):
+    """Views of the work vector: shoe states (ns x 6), friction slots (ns x 2 x 3), hinge forces (ns x 2)."""
+    a = W_SHOES + ns * _SHOE_W
+    b = a + ns * _SLOTS * _SLOT_W
+    return (work[W_SHOES:a].reshape(ns, _SHOE_W), work[a:b].reshape(ns, _SLOTS, _SLOT_W),
+            work[b:b + 2 * ns].reshape(ns, 2))
 
 
 @numba.njit(cache=True)
@@ -849,6 +868,14 @@ def fill_chain_outputs(work, par, az, pitch_acc):
         out[22 + i] = work[W_WF + i]
     # both runs leave the idler (wrapped by ~180 deg): the shoes' resultant on it is 2 T
     out[28] = 0.5 * math.sqrt(work[W_IDF] ** 2 + work[W_IDF + 1] ** 2)
+
+
+def resultants(work: np.ndarray) -> dict[str, tuple[float, float]]:
+    """Resultant forces (fx, fz; N) of the last sub-step: the shoes' on the idler and on the
+    sprocket, the road's on the shoes."""
+    return {"idler": (float(work[W_IDF]), float(work[W_IDF + 1])),
+            "sprocket": (float(work[W_SPF]), float(work[W_SPF + 1])),
+            "road": (float(work[W_RDF]), float(work[W_RDF + 1]))}
 
 
 class ChainDynamics:
@@ -911,13 +938,12 @@ class ChainDynamics:
         self.convex = np.ascontiguousarray(convex, dtype=np.int64)
         self.law = np.zeros((5, 7))
         self.n_shoes = n_shoes
-        self.work = np.zeros(W_SHOES + n_shoes * (_SHOE_W + _SLOTS * _SLOT_W))
+        self.work = np.zeros(W_SHOES + n_shoes * _PER_SHOE)
         w = self.work
         self.st, self.u, self.applied = w[W_ST:W_ST + 18], w[W_U:W_U + 7], w[W_APPLIED:W_APPLIED + 7]
         self.out = w[W_OUT:W_OUT + N_OUT]
         self.g = w[W_G:W_G + 4]
-        self.shoes = w[W_SHOES:W_SHOES + n_shoes * _SHOE_W].reshape(n_shoes, _SHOE_W)
-        slots = w[W_SHOES + n_shoes * _SHOE_W:].reshape(n_shoes, _SLOTS, _SLOT_W)
+        self.shoes, slots, self.hinge_forces = _shoe_views(w, n_shoes)
         slots[:, :, 0] = -1.0
 
     def set_references(self, z0: float, d0: float) -> None:

@@ -388,6 +388,20 @@ class TrackedChassis:
             return np.zeros(0)
         return self._impl.hinge_gaps()
 
+    def chain_forces(self) -> dict:
+        """Chain track: forces of the last physics step (numba: its last sub-step), empty for the band.
+
+        ``hinge_n`` (n x 2): the force (fx, fz; N) each hinge carries, hinge k joining shoe
+        k's front end to shoe k+1's rear end (its magnitude is the chain tension there; None
+        on PyBullet, which reports no forces of its rigid-body constraints);
+        ``idler``, ``sprocket``: resultants (fx, fz; N) of the shoes' forces on them;
+        ``road``: resultant of the road's forces on the shoes; ``sprocket_rate_rad_per_s``:
+        the sprocket joint's rate (positive as the chain turns it when driving forward).
+        """
+        if self.track != "chain":
+            return {}
+        return self._impl.forces()
+
     @property
     def time_s(self) -> float:
         """Simulated time since construction: steps x physics_step_s (s)."""

@@ -41,7 +41,7 @@ from typing import NamedTuple
 import numpy as np
 import pybullet as pb
 
-from chassis.chain_dynamics import ChainDynamics
+from chassis.chain_dynamics import ChainDynamics, resultants
 from chassis.params import ChassisParameters
 from chassis.track_band import convex_vertices
 from chassis.urdf import IDLER_TRAVEL_M, JOINT_IDLER, JOINT_PITCH, JOINT_SPROCKET, JOINT_WHEEL0, JOINT_X
@@ -480,6 +480,25 @@ class ChainImpl:
         a = np.array(out)
         return a[:, [0, 2]]
 
+    def forces(self) -> dict:
+        """Forces of the last physics step (see TrackedChassis.chain_forces)."""
+        cid = self.cid
+        res = {"idler": [0.0, 0.0], "sprocket": [0.0, 0.0], "road": [0.0, 0.0]}
+        for c in pb.getContactPoints(bodyA=self.ch._body, physicsClientId=cid):
+            key = "idler" if c[3] == JOINT_IDLER else "sprocket" if c[3] == JOINT_SPROCKET else None
+            if key is not None:  # normal on B (a shoe) pointing from B to A: the shoe pushes A along it
+                res[key][0] += c[9] * c[7][0]
+                res[key][1] += c[9] * c[7][2]
+        for g in self.ground_parts:
+            for c in pb.getContactPoints(bodyA=g, physicsClientId=cid):
+                # the road's force on the shoe (B): normal force against the normal on B, friction
+                for mag, d in ((c[9], c[7]), (c[10], c[11]), (c[12], c[13])):
+                    res["road"][0] -= mag * d[0]
+                    res["road"][1] -= mag * d[2]
+        # PyBullet reports no forces of rigid-body (maximal coordinate) constraints
+        return {"hinge_n": None, "sprocket_rate_rad_per_s": self._js[JOINT_SPROCKET][1],
+                **{k: tuple(v) for k, v in res.items()}}
+
     def _flush_contacts(self) -> None:
         """Drop every cached contact (and its warm-start impulse) by re-registering the colliders.
 
@@ -582,3 +601,8 @@ class ChainNumba:
     def hinge_gaps(self) -> np.ndarray:
         """Gap (m) at every hinge: distance between the two shoe ends meeting there."""
         return self.dyn.hinge_gaps()
+
+    def forces(self) -> dict:
+        """Forces of the last sub-step (see TrackedChassis.chain_forces)."""
+        return {"hinge_n": self.dyn.hinge_forces.copy(), "sprocket_rate_rad_per_s": float(self.dyn.g[3]),
+                **resultants(self.dyn.work)}

@@ -46,14 +46,29 @@ def test_band_replay_is_bit_exact(make_chassis):
     assert np.array_equal(first, third)
 
 
+def test_chain_numba_replay_is_bit_exact(make_chassis):
+    """Chain on numba (the default), on the trapezoid's ramp (shoes sliding, sticking, wrapping):
+    its state is one vector (shoes, friction slots, hull), so restore + same inputs
+    reproduces every output bit for bit, from the same token twice, and an older token is
+    still valid after a newer one was saved."""
+    ch = make_chassis(track="chain", road=Road(kind="trapezoid", obstacle_start_m=2.0))
+    old = ch.get_state()
+    first, second, third = _replay(ch, warm=600, n=300)
+    assert np.array_equal(first, second)
+    assert np.array_equal(first, third)
+    assert np.ptp(first[:, 0]) > 1e-4  # the hull moved
+    ch.set_state(old)
+    assert ch.time_s == 0.0
+
+
 def test_chain_replay_difference_is_bounded(make_chassis):
-    """Chain: PyBullet's restoreState does not save contact caches; the chassis drops them on
+    """Chain on PyBullet: its restoreState does not save contact caches; the chassis drops them on
     both branches (before saving, after restoring), which takes the replay error from
     ~2e-4 m to ~1e-6..2e-5 m after 300 steps. Stated remaining difference: ~1e-8 m after one
     step; positions within 1e-4 m and measured accelerations within 1 m/s2 over 300 steps
     (the shoes' contact chatter amplifies what is still not restored); the two replays from
     the same token agree to the same bound."""
-    ch = make_chassis(track="chain")
+    ch = make_chassis(track="chain", chain_integrator="pybullet")
     first, second, third = _replay(ch, warm=300, n=300)
     pos = [OUTPUTS.index(n) for n in ("hull.z", "hull.pitch", "cylinder[3].displacement")]
     acc = [OUTPUTS.index(n) for n in ("hull.az",)]
@@ -66,10 +81,10 @@ def test_chain_replay_difference_is_bounded(make_chassis):
 
 
 def test_chain_rejects_a_superseded_token(make_chassis):
-    """Chain: saving renames the colliders, so an older token cannot be restored: clear error."""
+    """Chain on PyBullet: saving renames the colliders, so an older token cannot be restored: clear error."""
     import pytest
 
-    ch = make_chassis(track="chain")
+    ch = make_chassis(track="chain", chain_integrator="pybullet")
     old = ch.get_state()
     ch.do_step(0.0, 0.001)
     ch.get_state()
