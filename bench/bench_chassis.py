@@ -4,8 +4,9 @@ Case: 20 s over the trapezoidal barrier (176 mm) at 1 km/h, 1 ms physics step, t
 suspension forces from a linear spring-damper computed in Python every step through the
 public API (get_value / set_value / do_step): F_i = F_static_i + k (x_i - x_static) + c v_i,
 k = 60 kN/m, c = 4 kN s/m (about the Table 1 gas spring's stiffness at static load).
-The band runs twice: on its numba multibody (the default) and on PyBullet's integrator
-(band_integrator="pybullet", the reference). Reported (JSON on stdout): median real-time factors (simulated time / wall time, and
+Band and chain run twice each: on numba (the defaults: chassis.band_dynamics and
+chassis.chain_dynamics) and on PyBullet (band_integrator / chain_integrator "pybullet", the
+references). Reported (JSON on stdout): median real-time factors (simulated time / wall time, and
 simulated time / this process's CPU time, which is what one free core would give when the
 machine is shared; the load average is printed too) of several runs each, the per-step cost of reading six joint states and applying six forces (raw
 PyBullet calls and through the chassis API), and EF for band and chain on the same run.
@@ -21,7 +22,7 @@ Both are deterministic for one setup (fresh runs give identical EF); the chain's
 still listed per run, and it is sensitive to small model changes (its shoe contacts are
 chaotic: 1 ms EF 70..96 across the chain variants tried while building it).
 
-Usage: .venv/bin/python bench/bench_chassis.py [--runs-band 5] [--runs-chain 3] [--quick]
+Usage: .venv/bin/python bench/bench_chassis.py [--runs-band 5] [--runs-chain 3] [--runs-chain-pybullet 3] [--quick]
 """
 from __future__ import annotations
 
@@ -61,11 +62,16 @@ def evaluation_function(ba: np.ndarray, bd: np.ndarray, aa: np.ndarray, pa: np.n
     return {"EF": sum(v * v for v in cf.values()), **cf}
 
 
+def _params(track: str, integrator: str) -> ChassisParameters:
+    """The defaults with the track's integrator (band_integrator or chain_integrator)."""
+    return ChassisParameters(**{f"{track}_integrator": integrator})
+
+
 def traverse(track: str, *, t_end: float = T_END_S, record: bool = True, integrator: str = "numba") -> dict:
     """One traverse; returns wall time, simulated time and (record=True) the four signals at 1 ms.
 
-    integrator: the band's (numba or pybullet, ChassisParameters.band_integrator)."""
-    ch = TrackedChassis(params=ChassisParameters(band_integrator=integrator), road=Road(kind="trapezoid"), track=track)
+    integrator: the track's (numba or pybullet: ChassisParameters.band_integrator / chain_integrator)."""
+    ch = TrackedChassis(params=_params(track, integrator), road=Road(kind="trapezoid"), track=track)
     p = ch.params
     h = p.physics_step_s
     n = int(round(t_end / h))
@@ -115,7 +121,7 @@ def interface_cost(track: str, n: int = 20000, repeats: int = 3, integrator: str
     (PyBullet worlds only), the chassis API per value (12 get_value + 6 set_value + the
     spring-damper arithmetic), the bulk paths a unit uses every macro step (output_reader of
     all 27 outputs + input_writer of the 7 forces), and a whole do_step of one 1 ms physics step."""
-    ch = TrackedChassis(params=ChassisParameters(band_integrator=integrator), road=Road(kind="flat"), track=track)
+    ch = TrackedChassis(params=_params(track, integrator), road=Road(kind="flat"), track=track)
     xs = [f"cylinder[{i}].displacement" for i in range(1, 7)]
     vs = [f"cylinder[{i}].velocity" for i in range(1, 7)]
     fs = [f"cylinder[{i}].force" for i in range(1, 7)]
@@ -125,7 +131,7 @@ def interface_cost(track: str, n: int = 20000, repeats: int = 3, integrator: str
     write = ch.input_writer(fs + ["tension.force"])
     u = f0 + [ch.params.default_tension_force_n]
     raw, api, bulk, step = [], [], [], []
-    m = n // 20 if track == "chain" else n // 2
+    m = n // 20 if track == "chain" and integrator == "pybullet" else n // 2
     for _ in range(repeats):
         if ch._cid is not None:
             body, cid = ch._body, ch._cid
@@ -162,18 +168,22 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs-band", type=int, default=5)
     ap.add_argument("--runs-chain", type=int, default=3)
+    ap.add_argument("--runs-chain-pybullet", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="2 s traverses, 1 run each (smoke test)")
     args = ap.parse_args(argv)
     t_end = 2.0 if args.quick else T_END_S
     rb = 1 if args.quick else args.runs_band
     rc = 1 if args.quick else args.runs_chain
+    rcp = 1 if args.quick else args.runs_chain_pybullet
     load0 = os.getloadavg()[0]
     out: dict = {"case": "trapezoid 176 mm, 1 km/h, 1 ms physics step, spring-damper via the chassis API",
                  "t_end_s": t_end, "cpu_count": os.cpu_count()}
     band = [traverse("band", t_end=t_end, record=(i == 0)) for i in range(rb)]  # deterministic
     band_pb = [traverse("band", t_end=t_end, record=False, integrator="pybullet") for i in range(rb)]
     chain = [traverse("chain", t_end=t_end, record=True) for i in range(rc)]
-    for name, runs, target in (("band", band, 20.0), ("band_pybullet", band_pb, 20.0), ("chain", chain, 1.0)):
+    chain_pb = [traverse("chain", t_end=t_end, record=True, integrator="pybullet") for i in range(rcp)]
+    for name, runs, target in (("band", band, 20.0), ("band_pybullet", band_pb, 20.0), ("chain", chain, 2.0),
+                               ("chain_pybullet", chain_pb, 1.0)):
         rtf = [r["sim_s"] / r["wall_s"] for r in runs]
         rtf_cpu = [r["sim_s"] / r["cpu_s"] for r in runs]
         out[name] = {"real_time_factor_median": statistics.median(rtf), "runs": rtf,
@@ -182,16 +192,18 @@ def main(argv: list[str] | None = None) -> int:
     out["interface_cost_band"] = interface_cost("band")
     out["interface_cost_band_pybullet"] = interface_cost("band", integrator="pybullet")
     out["interface_cost_chain"] = interface_cost("chain", n=5000)
+    out["interface_cost_chain_pybullet"] = interface_cost("chain", n=5000, integrator="pybullet")
     if not args.quick:
         for label, mean_over in (("ef_1ms", 1), ("ef_10ms_means", 10)):
             eb = ef_of(band[0]["signals"], band[0]["h"], mean_over)
-            ecs = [ef_of(r["signals"], r["h"], mean_over) for r in chain]
-            ec = {k: statistics.median(e[k] for e in ecs) for k in ecs[0]}
-            out[label] = {"band": eb, "chain_median": ec, "chain_EF_runs": [e["EF"] for e in ecs],
-                          "EF_chain_minus_band": ec["EF"] - eb["EF"],
-                          "EF_ratio_chain_over_band": ec["EF"] / eb["EF"]}
+            out[label] = {"band": eb}
+            for name, runs in (("chain", chain), ("chain_pybullet", chain_pb)):
+                ecs = [ef_of(r["signals"], r["h"], mean_over) for r in runs]
+                ec = {k: statistics.median(e[k] for e in ecs) for k in ecs[0]}
+                out[label] |= {f"{name}_median": ec, f"{name}_EF_runs": [e["EF"] for e in ecs],
+                               f"EF_ratio_{name}_over_band": ec["EF"] / eb["EF"]}
     if not args.quick:
-        for name, runs in (("band", band), ("chain", chain)):
+        for name, runs in (("band", band), ("chain", chain), ("chain_pybullet", chain_pb)):
             r = runs[0]["rear"]
             t = np.arange(len(r)) * 10 * runs[0]["h"]
             win = t > WINDOW_S[0]

@@ -6,7 +6,8 @@ and end beside them). Measurements:
 1. ``end_to_end``: the real `cosim run SCENARIO --no-plots --no-progress` in a new
    process per run (load, check, build, run, outputs), per track (--tracks band,chain;
    ``--set units.chassis.track=...``), numba and FMU caches warm (one unmeasured run
-   first). ``real_time_factor`` = simulated time / that wall time; ``master`` the run's
+   first). ``real_time_factor`` = simulated time / that wall time (``_cpu``: / the
+   process's CPU time, user + system, steadier on a shared machine); ``master`` the run's
    own summary (master wall time and its real-time factor). ``plots_s``: the five PNGs of
    one band run, timed apart.
 2. ``first_macro_step``: a new `cosim run` of a single macro step (end_time = one macro
@@ -38,6 +39,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -93,12 +95,17 @@ def _cosim_run(code: Path, scenario: Path, sets: list[str], out_dir: Path | None
     with tempfile.TemporaryDirectory() as d:
         out = out_dir or Path(d) / "run"
         t0 = time.perf_counter()
+        c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         res = subprocess.run([_COSIM, "run", str(scenario), "--out", str(out), "--no-plots", "--no-progress", *sets],
                              capture_output=True, text=True, cwd=code, env=_env(code))
         wall = time.perf_counter() - t0
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         if res.returncode != 0:
             raise RuntimeError(f"cosim run failed ({res.returncode}): {res.stderr[-2000:]}")
-        return wall, json.loads((out / "summary.json").read_text())
+        summary = json.loads((out / "summary.json").read_text())
+        # the process's CPU time (user + system): what one free core would take on a shared machine
+        summary["_cpu_s"] = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
+        return wall, summary
 
 
 def _alternate(codes: list[Path], repeat: int, one) -> list[list]:
@@ -116,10 +123,13 @@ def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[
     for runs in _alternate(codes, args.repeat, lambda code: _cosim_run(code, args.scenario, sets)):
         walls = [w for w, _ in runs]
         masters = [s["wall_time_s"] for _, s in runs]
+        cpus = [s["_cpu_s"] for _, s in runs]
         summ = runs[-1][1]
         sim = summ["simulated_time_s"]
         med = statistics.median(walls)
         out.append({"wall_s_median": med, "wall_s_runs": walls, "simulated_s": sim, "real_time_factor": sim / med,
+                    "cpu_s_median": statistics.median(cpus), "cpu_s_runs": cpus,
+                    "real_time_factor_cpu": sim / statistics.median(cpus),
                     "master_wall_s_median": statistics.median(masters),
                     "real_time_factor_master": sim / statistics.median(masters),
                     "EF": summ.get("EF"), "stop_contacts": len(summ.get("breakdowns") or [])})

@@ -239,8 +239,11 @@ class TrackedChassis:
             if len(idx) == 1:
                 k = idx[0]
                 return lambda: [float(work[k])]
-            pick = operator.itemgetter(*idx)
-            return lambda: list(pick(work.tolist()))
+            lo, hi = min(idx), max(idx) + 1
+            if idx == list(range(lo, hi)):  # a run of the work array: one slice read
+                return lambda: work[lo:hi].tolist()
+            pick = operator.itemgetter(*(k - lo for k in idx))
+            return lambda: list(pick(work[lo:hi].tolist()))
         u = self._u
         fns = [self._getters[n] if n in self._getters else (lambda k=_INPUT_INDEX[n]: u[k]) for n in names]
         return lambda: [float(f()) for f in fns]
