@@ -29,6 +29,8 @@ import math
 import numba
 import numpy as np
 
+from chassis.linalg import chol_solve as _chol_solve
+from chassis.linalg import cholesky as _cholesky
 from chassis.track_band import band_forces
 
 __all__ = ["BandDynamics", "band_do_step", "fill_outputs", "N_OUT", "OUT"]
@@ -115,37 +117,6 @@ def _mass_and_bias(st, mp, mass, bias):
     bias[0] = -cx
     bias[1] = -cz - (mt + eps) * g
     bias[2] = -cp + gp
-
-
-@numba.njit(cache=True)
-def _cholesky(a, n):
-    """In-place lower Cholesky factor of the SPD matrix a[:n, :n] (numba's linalg needs scipy)."""
-    for j in range(n):
-        d = a[j, j]
-        for k in range(j):
-            d -= a[j, k] * a[j, k]
-        d = math.sqrt(d)
-        a[j, j] = d
-        for i in range(j + 1, n):
-            v = a[i, j]
-            for k in range(j):
-                v -= a[i, k] * a[j, k]
-            a[i, j] = v / d
-
-
-@numba.njit(cache=True)
-def _chol_solve(l, b, n):
-    """Solve L L^T x = b in place (b becomes x)."""
-    for i in range(n):
-        v = b[i]
-        for k in range(i):
-            v -= l[i, k] * b[k]
-        b[i] = v / l[i, i]
-    for i in range(n - 1, -1, -1):
-        v = b[i]
-        for k in range(i + 1, n):
-            v -= l[k, i] * b[k]
-        b[i] = v / l[i, i]
 
 
 @numba.njit(cache=True)

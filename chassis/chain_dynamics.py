@@ -44,6 +44,7 @@ import numba
 import numpy as np
 
 from chassis.band_dynamics import N_OUT, W_APPLIED, W_OUT, W_ST, W_U
+from chassis.linalg import chol_solve, cholesky
 
 __all__ = ["ChainDynamics", "chain_do_step", "N_CIRCLES_FIXED"]
 
@@ -68,37 +69,6 @@ P_WX = 42                    # six wheel x positions
 N_PAR = P_WX + 6
 N_CIRCLES_FIXED = 8          # wheels 0..5, idler 6, sprocket core 7; teeth follow
 _NG = 11                     # hull coordinates
-
-
-@numba.njit(cache=True)
-def _cholesky(a, n):
-    """In-place lower Cholesky factor of the SPD matrix a[:n, :n]."""
-    for j in range(n):
-        d = a[j, j]
-        for k in range(j):
-            d -= a[j, k] * a[j, k]
-        d = math.sqrt(d)
-        a[j, j] = d
-        for i in range(j + 1, n):
-            v = a[i, j]
-            for k in range(j):
-                v -= a[i, k] * a[j, k]
-            a[i, j] = v / d
-
-
-@numba.njit(cache=True)
-def _chol_solve(l, b, n):
-    """Solve L L^T x = b in place (b becomes x)."""
-    for i in range(n):
-        v = b[i]
-        for k in range(i):
-            v -= l[i, k] * b[k]
-        b[i] = v / l[i, i]
-    for i in range(n - 1, -1, -1):
-        v = b[i]
-        for k in range(i + 1, n):
-            v -= l[k, i] * b[k]
-        b[i] = v / l[i, i]
 
 
 @numba.njit(cache=True)
@@ -684,8 +654,8 @@ def _substep(work, sh, slots, hf, par, road, convex, zmax, h, f_cyl, f_t, scr_ma
     # every coordinate takes the shoes' forces (the x motor then supplies the traction)
     for i in range(_NG):
         scr_bias[i] += qv[i]
-    _cholesky(scr_mass, _NG)
-    _chol_solve(scr_mass, scr_bias, _NG)
+    cholesky(scr_mass, _NG)
+    chol_solve(scr_mass, scr_bias, _NG)
     v = np.empty(_NG)
     v[0] = st[3]
     v[1] = st[4]
@@ -716,7 +686,7 @@ def _substep(work, sh, slots, hf, par, road, convex, zmax, h, f_cyl, f_t, scr_ma
         for i in range(_NG):
             col[i] = 0.0
         col[j] = 1.0
-        _chol_solve(scr_mass, col, _NG)
+        chol_solve(scr_mass, col, _NG)
         lamh[rrow] = 0.0
     imp_max = par[P_FMAX] * h
     for _ in range(int(par[P_ITER])):

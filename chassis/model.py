@@ -3,7 +3,10 @@
 Band track: its multibody (hull x/z/pitch, six wheels) integrated in numba by
 chassis.band_dynamics, the same scheme as PyBullet's (band_integrator="pybullet" runs it
 on PyBullet instead: the reference, tests/chassis/test_band_dynamics.py); a do_step is
-one compiled call. Chain track: PyBullet (shoes, hinges, sprocket, idler).
+one compiled call. Chain track (shoes, hinges, sprocket, idler): the same way in numba by
+chassis.chain_dynamics (its shoes in the plane, hinges solved exactly, stiff penalty
+contacts); chain_integrator="pybullet" builds it in PyBullet (chassis.track_chain), the
+reference it follows (tests/chassis/test_chain.py).
 
 Frames: world x forward, z up; the hull centre of mass starts at x = 0 above flat road at
 rest in static equilibrium. Outputs: `hull.z` is measured from that initial static
@@ -94,7 +97,7 @@ def _variables() -> list[Variable]:
     ]
     for i in range(1, 7):
         v.append(Variable(f"wheel[{i}].contact_force", "output", "N", f"magnitude of the track/road force on wheel {i}"))
-    v.append(Variable("track.tension", "output", "N", "track tension (chain: mean hinge force; band: NaN)"))
+    v.append(Variable("track.tension", "output", "N", "track tension (chain: half the shoes' resultant on the idler; band: NaN)"))
     return v
 
 
@@ -109,7 +112,7 @@ if [v.name for v in _VARIABLES if v.causality == "output"] != OUT:  # one order 
 class ChassisState:
     """Saved chassis state, an opaque token for set_state; frees PyBullet's copy when dropped.
 
-    Chain: every save and restore re-registers the colliders (to drop contact caches, see
+    PyBullet chain: every save and restore re-registers the colliders (to drop contact caches, see
     chassis.track_chain), which renames them inside PyBullet, so only the token saved or
     restored last can be restored (set_state re-saves it); older ones raise ValueError.
     """
@@ -127,9 +130,9 @@ class ChassisState:
 class TrackedChassis:
     """In-plane tracked chassis (hull, six suspended wheels, band or chain track).
 
-    params: ChassisParameters; road: Road; track: "band" (fast, no shoes) or "chain" (shoes,
-    PyBullet). The band's multibody runs in numba (chassis.band_dynamics) unless
-    params.band_integrator is "pybullet".
+    params: ChassisParameters; road: Road; track: "band" (fast, no shoes) or "chain" (shoes
+    on hinges). Both run in numba (chassis.band_dynamics, chassis.chain_dynamics) unless
+    params.band_integrator / params.chain_integrator is "pybullet".
     """
 
     def __init__(self, *, params: ChassisParameters | None = None, road: Road | None = None,
@@ -416,7 +419,8 @@ class TrackedChassis:
         Band: the multibody holds no contacts (the band's are computed here), so its state
         is the joints' positions and velocities (numba: the whole work vector, a copy;
         PyBullet: 3 us, where pybullet.saveState costs ~700 us, more than ten physics
-        steps); replay stays bit-exact (tests/chassis). Chain: pybullet.saveState (contacts
+        steps); replay stays bit-exact (tests/chassis). The numba chain likewise (one vector:
+        shoes, friction slots, hull). PyBullet chain: pybullet.saveState (contacts
         and solver caches)."""
         if self._dyn is not None:
             return ChassisState(None, (self._dyn.work.copy(), self._steps, self._law), 0)
@@ -432,7 +436,7 @@ class TrackedChassis:
         return token
 
     def set_state(self, token: ChassisState) -> None:
-        """Restore a state saved by get_state (repeatedly; for the chain: the latest token only)."""
+        """Restore a state saved by get_state (repeatedly; PyBullet chain: the latest token only)."""
         if token.generation != self._impl.generation:
             raise ValueError("chain chassis: only the state saved or restored last can be restored "
                              "(save a new one with get_state)")

@@ -1,5 +1,8 @@
 """Chain track: a closed chain of rigid shoes on revolute hinges around sprocket, idler and load wheels.
 
+Two integrators share the start geometry below (chain_start): ChainNumba runs the chain in
+numba (chassis.chain_dynamics, the default), ChainImpl builds it in PyBullet (the reference,
+chain_integrator="pybullet"); the rest of this header describes the PyBullet build.
 Layout: the hinge line runs around the circles sprocket -> wheel 6 .. wheel 1 -> idler
 (counter-clockwise seen with x forward to the right, z up): R + t/2 from the load wheels
 (the straight lower run), sqrt((R + t/2)^2 + (p/2)^2) around the idler (a wrapped shoe is
@@ -25,7 +28,7 @@ force of the previous step x the lever); the sprocket turns freely with the chai
 sprocket speed motor as well would over-constrain the drive: when the chain stretches the
 two fight and teeth skip).
 Contact groups: the road touches shoes only, shoes touch road and wheels, never each other.
-Save/restore: restoreState keeps no contact caches, so before each save and after each
+Save/restore (PyBullet): restoreState keeps no contact caches, so before each save and after each
 restore every collider is re-registered (caches dropped on both branches); the replay
 then differs by ~1e-8 m after a step instead of ~1e-7 (see tests/chassis/test_replay.py).
 Road: a plane at z = 0 plus convex prisms for the profile parts above it.
