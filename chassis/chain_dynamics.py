@@ -20,7 +20,8 @@ Per physics sub-step h (s) of the semi-implicit Euler scheme PyBullet uses:
 2. shoes: v* = v_n + h (F / m_s + g), w* = w_n + h tau / I_s, then hinge impulses that make
    every hinge's relative velocity equal -erp C / h (C its gap): one exact solve of the
    cyclic block-tridiagonal system (2 x 2 blocks, O(N)), so the chain is inextensible
-   (PyBullet's 10 Gauss-Seidel sweeps leave it stretching ~0.2 mm per hinge);
+   (PyBullet's 10 Gauss-Seidel sweeps leave its hinges open by ~0.3 mm at 1 ms, ~0.02 mm
+   at 0.25 ms);
 3. hull: v* = v_n + h M^-1 (Q + G - C); the x speed motor (impulse bounded by
    drive_force_max_n h), the wheels' and idler's travel limits by projected Gauss-Seidel
    (solver_iterations sweeps, speculative limits, erp), as band_dynamics;
@@ -46,7 +47,7 @@ import numpy as np
 from chassis.band_dynamics import N_OUT, W_APPLIED, W_OUT, W_ST, W_U
 from chassis.linalg import chol_solve, cholesky
 
-__all__ = ["ChainDynamics", "chain_do_step", "N_CIRCLES_FIXED"]
+__all__ = ["ChainDynamics", "chain_do_step", "fill_chain_outputs", "resultants"]
 
 # extra hull coordinates and scratch after the band layout
 W_G = W_OUT + N_OUT          # d, phi, d_dot, phi_dot
@@ -109,7 +110,7 @@ def _mass_and_bias(st, gx, par, mass, bias, jx, jz):
         jx[i] = 0.0
         jz[i] = 0.0
     jx[0] = 1.0
-    _add_point(mass, bias, par[P_EPS], jx, jz, 0.0, 0.0, 0.0)
+    _add_point(mass, bias, par[P_EPS], jx, jz, 0.0, 0.0, g)
     jz[1] = 1.0
     _add_point(mass, bias, par[P_M] + par[P_EPS], jx, jz, 0.0, 0.0, g)
     rot = par[P_I] + 6.0 * par[P_IW] + par[P_II]
@@ -928,6 +929,13 @@ class ChainDynamics:
     def fill_outputs(self) -> None:
         """Outputs of the current state before any step (accelerations zero)."""
         fill_chain_outputs(self.work, self.par, 0.0, 0.0)
+
+    def mass_and_bias(self) -> tuple[np.ndarray, np.ndarray]:
+        """The hull multibody's mass matrix (11 x 11) and G - C (11) at the current state, in the
+        coordinates (X, Z, pitch, q1..q6, d, phi) (for tests against PyBullet's)."""
+        mass, bias = np.empty((_NG, _NG)), np.empty(_NG)
+        _mass_and_bias(self.st, self.g, self.par, mass, bias, np.empty(_NG), np.empty(_NG))
+        return mass, bias
 
     def hinge_gaps(self) -> np.ndarray:
         """Distance (m) between the two ends meeting at each hinge."""
