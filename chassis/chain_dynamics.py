@@ -119,25 +119,21 @@ def _mass_and_bias(st, gx, par, mass, bias, jx, jz):
     mass[10, 2] -= par[P_IS]
     mass[10, 10] += par[P_IS]
     for i in range(6):
-        a = par[P_WX + i]
-        b = par[P_ZC] + st[6 + i]
         qd = st[12 + i]
-        dx = a * c - b * s
-        dz = a * s + b * c
-        for k in range(_NG):
-            jx[k] = 0.0
-            jz[k] = 0.0
-        jx[0] = 1.0
-        jz[1] = 1.0
-        jx[2] = -dz
-        jz[2] = dx
-        jx[3 + i] = -s
-        jz[3 + i] = c
+        dx, dz = _point_jacobian(jx, jz, par[P_WX + i], par[P_ZC] + st[6 + i], c, s, 3 + i, -s, c)
         _add_point(mass, bias, par[P_MW], jx, jz, -w * w * dx - 2.0 * w * qd * c, -w * w * dz - 2.0 * w * qd * s, g)
-    # idler
-    a = par[P_IX] - gx[0]
-    b = par[P_IZ]
     dd = gx[2]
+    dx, dz = _point_jacobian(jx, jz, par[P_IX] - gx[0], par[P_IZ], c, s, 9, -c, -s)
+    _add_point(mass, bias, par[P_MI], jx, jz, -w * w * dx + 2.0 * w * dd * s, -w * w * dz - 2.0 * w * dd * c, g)
+    dx, dz = _point_jacobian(jx, jz, par[P_SX], par[P_SZ], c, s, -1, 0.0, 0.0)
+    _add_point(mass, bias, par[P_MS], jx, jz, -w * w * dx, -w * w * dz, g)
+
+
+@numba.njit(cache=True)
+def _point_jacobian(jx, jz, a, b, c, s, j, ex, ez):
+    """Velocity Jacobian rows (in jx, jz) of the point at hull-frame (a, b) of a body that moves
+    with the hull and (j >= 0) slides along (ex, ez) with coordinate j; c, s: cos and sin of
+    the pitch. Returns the point's world offset from the centre of mass (dx, dz)."""
     dx = a * c - b * s
     dz = a * s + b * c
     for k in range(_NG):
@@ -147,19 +143,10 @@ def _mass_and_bias(st, gx, par, mass, bias, jx, jz):
     jz[1] = 1.0
     jx[2] = -dz
     jz[2] = dx
-    jx[9] = -c
-    jz[9] = -s
-    _add_point(mass, bias, par[P_MI], jx, jz, -w * w * dx + 2.0 * w * dd * s, -w * w * dz - 2.0 * w * dd * c, g)
-    # sprocket centre
-    a = par[P_SX]
-    b = par[P_SZ]
-    dx = a * c - b * s
-    dz = a * s + b * c
-    jx[9] = 0.0
-    jz[9] = 0.0
-    jx[2] = -dz
-    jz[2] = dx
-    _add_point(mass, bias, par[P_MS], jx, jz, -w * w * dx, -w * w * dz, g)
+    if j >= 0:
+        jx[j] = ex
+        jz[j] = ez
+    return dx, dz
 
 
 @numba.njit(cache=True)
@@ -650,88 +637,90 @@ def _substep(work, sh, slots, hf, par, road, convex, zmax, h, f_cyl, f_t, scr_ma
     for k in range(n):
         hf[k, 0] = lam[k, 0] / h
         hf[k, 1] = lam[k, 1] / h
-    # hull multibody
-    _mass_and_bias(st, gx, par, scr_mass, scr_bias, jx, jz)
-    # every coordinate takes the shoes' forces (the x motor then supplies the traction)
-    for i in range(_NG):
-        scr_bias[i] += qv[i]
-    cholesky(scr_mass, _NG)
-    chol_solve(scr_mass, scr_bias, _NG)
-    v = np.empty(_NG)
-    v[0] = st[3]
-    v[1] = st[4]
-    v[2] = st[5]
-    for i in range(6):
-        v[3 + i] = st[12 + i]
-    v[9] = gx[2]
-    v[10] = gx[3]
-    for i in range(_NG):
-        v[i] += h * scr_bias[i]
-    # constraint rows: the x motor, lower/upper travel limits of the wheels (j 3..8) and idler (j 9)
-    erp = par[P_ERP]
-    nrow = 1
-    active[0] = 0
-    for j in range(3, 10):
-        q = st[6 + j - 3] if j < 9 else gx[0]
-        lo = par[P_QLO] if j < 9 else par[P_DLO]
-        hi = par[P_QHI] if j < 9 else par[P_DHI]
-        if q + h * v[j] < lo:
-            active[nrow] = 2 * j
-            nrow += 1
-        if q + h * v[j] > hi:
-            active[nrow] = 2 * j + 1
-            nrow += 1
-    for rrow in range(nrow):
-        j = 0 if active[rrow] == 0 else active[rrow] // 2
-        col = cols[rrow]
-        for i in range(_NG):
-            col[i] = 0.0
-        col[j] = 1.0
-        chol_solve(scr_mass, col, _NG)
-        lamh[rrow] = 0.0
-    imp_max = par[P_FMAX] * h
-    for _ in range(int(par[P_ITER])):
-        for rrow in range(nrow):
-            code = active[rrow]
-            col = cols[rrow]
-            if code == 0:
-                dl = (par[P_VX] - v[0]) / col[0]
-                new = min(max(lamh[rrow] + dl, -imp_max), imp_max)
-            else:
-                j = code // 2
-                q = st[6 + j - 3] if j < 9 else gx[0]
-                lo = par[P_QLO] if j < 9 else par[P_DLO]
-                hi = par[P_QHI] if j < 9 else par[P_DHI]
-                if code % 2 == 0:
-                    tgt = (lo - q) / h * (erp if q < lo else 1.0)
-                    new = max(lamh[rrow] + (tgt - v[j]) / col[j], 0.0)
-                else:
-                    tgt = (hi - q) / h * (erp if q > hi else 1.0)
-                    new = min(lamh[rrow] + (tgt - v[j]) / col[j], 0.0)
-            dl = new - lamh[rrow]
-            lamh[rrow] = new
-            if dl != 0.0:
-                for i in range(_NG):
-                    v[i] += col[i] * dl
-    work[W_DRIVE] = lamh[0] / h
-    st[3] = v[0]
-    st[4] = v[1]
-    st[5] = v[2]
-    for i in range(6):
-        st[12 + i] = v[3 + i]
-    gx[2] = v[9]
-    gx[3] = v[10]
-    st[0] += h * v[0]
-    st[1] += h * v[1]
-    st[2] += h * v[2]
-    for i in range(6):
-        st[6 + i] += h * v[3 + i]
-    gx[0] += h * v[9]
-    gx[1] += h * v[10]
+    _hull_step(work, st, gx, par, h, qv, scr_mass, scr_bias, jx, jz, cols, lamh, active)
     for k in range(n):
         sh[k, 0] += h * sh[k, 3]
         sh[k, 1] += h * sh[k, 4]
         sh[k, 2] += h * sh[k, 5]
+
+
+@numba.njit(cache=True)
+def _hull_step(work, st, gx, par, h, qv, mass, acc, jx, jz, cols, lam, active):
+    """The hull multibody's sub-step under generalized forces qv (11): semi-implicit Euler, the
+    x speed motor and the travel limits of wheels and idler by projected Gauss-Seidel."""
+    _mass_and_bias(st, gx, par, mass, acc, jx, jz)
+    # every coordinate takes the shoes' forces (the x motor then supplies the traction)
+    for i in range(_NG):
+        acc[i] += qv[i]
+    cholesky(mass, _NG)
+    chol_solve(mass, acc, _NG)
+    # coordinates and velocities in the mass matrix's order (X, Z, pitch, q1..q6, d, phi)
+    q = np.empty(_NG)
+    v = np.empty(_NG)
+    for i in range(3):
+        q[i] = st[i]
+        v[i] = st[3 + i]
+    for i in range(6):
+        q[3 + i] = st[6 + i]
+        v[3 + i] = st[12 + i]
+    q[9] = gx[0]
+    q[10] = gx[1]
+    v[9] = gx[2]
+    v[10] = gx[3]
+    for i in range(_NG):
+        v[i] += h * acc[i]
+    # rows: 0 the x motor; 2 j / 2 j + 1 the lower / upper travel limit of coordinate j (3..9)
+    erp = par[P_ERP]
+    nrow = 1
+    active[0] = 0
+    for j in range(3, 10):
+        if q[j] + h * v[j] < (par[P_QLO] if j < 9 else par[P_DLO]):
+            active[nrow] = 2 * j
+            nrow += 1
+        if q[j] + h * v[j] > (par[P_QHI] if j < 9 else par[P_DHI]):
+            active[nrow] = 2 * j + 1
+            nrow += 1
+    for r in range(nrow):
+        col = cols[r]
+        for i in range(_NG):
+            col[i] = 0.0
+        col[active[r] // 2] = 1.0
+        chol_solve(mass, col, _NG)
+        lam[r] = 0.0
+    imp_max = par[P_FMAX] * h
+    for _ in range(int(par[P_ITER])):
+        for r in range(nrow):
+            code = active[r]
+            col = cols[r]
+            j = code // 2
+            if code == 0:
+                new = min(max(lam[r] + (par[P_VX] - v[0]) / col[0], -imp_max), imp_max)
+            elif code % 2 == 0:
+                lo = par[P_QLO] if j < 9 else par[P_DLO]
+                tgt = (lo - q[j]) / h * (erp if q[j] < lo else 1.0)
+                new = max(lam[r] + (tgt - v[j]) / col[j], 0.0)
+            else:
+                hi = par[P_QHI] if j < 9 else par[P_DHI]
+                tgt = (hi - q[j]) / h * (erp if q[j] > hi else 1.0)
+                new = min(lam[r] + (tgt - v[j]) / col[j], 0.0)
+            dl = new - lam[r]
+            lam[r] = new
+            if dl != 0.0:
+                for i in range(_NG):
+                    v[i] += col[i] * dl
+    work[W_DRIVE] = lam[0] / h
+    for i in range(_NG):
+        q[i] += h * v[i]
+    for i in range(3):
+        st[i] = q[i]
+        st[3 + i] = v[i]
+    for i in range(6):
+        st[6 + i] = q[3 + i]
+        st[12 + i] = v[3 + i]
+    gx[0] = q[9]
+    gx[1] = q[10]
+    gx[2] = v[9]
+    gx[3] = v[10]
 
 
 @numba.njit(cache=True)
