@@ -63,7 +63,7 @@ t1 = time.perf_counter()
 sc = load_scenario(Path(sys.argv[1]))
 fmu = R.builtin_fmu_path()
 t2 = time.perf_counter()
-units = R.build_units(sc, fmu)
+units = R.build_units(sc)
 t3 = time.perf_counter()
 h = units["hydraulics"]; h.setup(0.0); h.initialize()
 t4 = time.perf_counter()
@@ -195,6 +195,9 @@ class _LoopTime:
     def observe(self, n: int, t: float, row: list) -> None:
         pass
 
+    def observe_block(self, rows) -> None:
+        pass
+
     def finish(self, result) -> None:
         self.loop_s = result.loop_time_s
         self.loop_cpu_s = result.loop_cpu_s
@@ -205,15 +208,13 @@ def _loop_once(args: argparse.Namespace, track: str) -> dict:
     from cosim.commands.run import apply_sets
     from cosim.run import build_units, builtin_fmu_path, run_scenario
     from cosim.scenario import load_scenario
-    from cosim.vendor_fmu import apply_capabilities
 
     sets = list(args.set) + [f"units.chassis.track={track}"]
     if args.end_time:
         sets.append(f"master.end_time_s={args.end_time}")
     sc = apply_sets(load_scenario(args.scenario), sets)
     fmu_path = builtin_fmu_path()
-    sc = apply_capabilities(sc, fmu_path)
-    units = build_units(sc, fmu_path)
+    units = build_units(sc)
     ch, fmu_step, phys = [0.0, 0], [0.0, 0], [0.0, 0]
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
     _timed_stepper(units["chassis"], ch, clock)

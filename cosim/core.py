@@ -24,18 +24,37 @@ What an algorithm may use (everything else is the master's):
 * the macro step's result: :meth:`publish` (the sample at t_n+1), :meth:`push_iterate`
   (replace it), :meth:`refresh_outputs` (feedthrough units re-read),
   :meth:`end_macro_step` (once per macro step, last);
+* ``port_residuals_each_step``: set it True in ``bind`` to have the power ports' residuals
+  (``energy[...]`` columns) computed at every macro step; otherwise, when nothing reads
+  them during the run (no correction applied, no per-row observer), the master computes
+  them per block of rows from the recorded columns, with the same arithmetic;
 * rollback: :meth:`save_state`, :meth:`restore_state`, :meth:`free_state`;
 * speed: :meth:`compile_fast` (a generated jacobi / gauss-seidel step).
 
 Inputs are extrapolated as the mean over the coming (sub-)step of the polynomial through
 the last 1/2/3 samples (cosim.algorithms.extrapolation); Integer and Boolean inputs are
 copied from the newest sample.
+
+Feedthrough refresh, skipped where it cannot change anything: a unit whose inputs were all
+computed, over the step just taken, from samples its sources had already published at
+t_n+1 (constant extrapolation, no energy correction on its inputs: gauss-seidel's later
+units) was stepped on exactly the values the refresh would set, by the same arithmetic,
+so setting them again and re-reading its outputs gives the same bits; ``end_macro_step``
+and the generated step leave such a unit alone (``skip_redundant_refresh``).
+
+Rows for the observers (the master's part): :meth:`row` builds one row as a list;
+:meth:`make_capture` gives a generated ``capture(t)`` that keeps references to the
+step's samples and copies of its inputs, and :meth:`take_block` turns the captured rows
+into one float64 array (columns :meth:`columns`; Integer and Boolean values as exact
+floats), filling the port columns when they are computed per block.
 """
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
 
 from cosim.algorithms.correction import EnergyCorrection, PowerPort, find_power_ports
 from cosim.algorithms.extrapolation import mean_weights
@@ -90,6 +109,9 @@ class PortWiring(NamedTuple):
 
 class Core:
     """The compiled system: read outputs, routed inputs, history, ports (module docstring)."""
+
+    # class-wide switch of the redundant-refresh skip (tests compare against the full refresh)
+    skip_redundant_refresh = True
 
     def __init__(
         self,
@@ -152,6 +174,11 @@ class Core:
         self._refresh = [idx[n] for n in feedthrough if self._routes[idx[n]]]
         self.has_feedthrough = bool(self._refresh)
         self._refreshed: dict[int, list[Any]] = {}
+        # which units drive which: a unit's inputs are "at t_n+1" (refresh redundant) while
+        # every source it computed them from stays as published
+        self._sources = [sorted({r.source for r in rs}) for rs in self._routes]
+        self._dependents = [[u for u in range(self.n_units) if s in self._sources[u]] for s in range(self.n_units)]
+        self._at_end = [False] * self.n_units
         self._keep = max(order + 1, 2)
         self._hist: list[list[list[Any]]] = [[] for _ in self.units]
         self._fresh = [False] * self.n_units
@@ -184,6 +211,9 @@ class Core:
             self._add_port(p, system, idx, out_index)
         self._apply_correction = correction is not None and correction.apply
         self._h = 0.0
+        self.port_residuals_each_step = False
+        self._defer_ports = False
+        self._cap: dict[str, Any] | None = None
 
     def _add_port(self, p: PowerPort, system: "System", idx: dict, out_index: list) -> None:
         fa, fvar = split_ref(p.force)
@@ -232,7 +262,7 @@ class Core:
 
     def write_event(self, u: int, slot: int, value: Any) -> None:
         """Write an event's value into unit u's event-written input ``slot`` (and the unit)."""
-        vals = self._ev_inputs[u]
+        vals = self._ev_inputs[u] = list(self._ev_inputs[u])  # a new list: captured rows keep the old one
         vals[slot] = value
         self._ev_setters[u](vals)
 
@@ -251,6 +281,7 @@ class Core:
         for u in range(self.n_units):
             self._hist[u][:] = [self.read(u)]
         self._apply_correction = save
+        self._at_end = [False] * self.n_units
 
     def row(self, t: float) -> list[Any]:
         """The observers' row at time t (see :meth:`columns`)."""
@@ -265,6 +296,107 @@ class Core:
             r.append(self._port_step[k])
             r.append(self._port_total[k])
         return r
+
+    def make_capture(self, *, defer_ports: bool):
+        """A generated ``capture(t)`` keeping the row at time t (s) for :meth:`take_block`.
+
+        It keeps references to the units' newest samples (published samples are never
+        modified), copies of the connected inputs (the core overwrites them in place) and
+        the event-written inputs (write_event replaces that list). defer_ports: compute the
+        port columns per block in :meth:`take_block` instead of per step (only when no
+        correction is applied and nothing reads them during the run).
+        """
+        defer = bool(defer_ports and self.ports and not self._apply_correction and not self.port_residuals_each_step)
+        self._defer_ports = defer
+        cap: dict[str, Any] = {"t": [], "out": [[] for _ in self.units], "in": [[] for _ in self.units],
+                               "ev": [[] for _ in self.units], "step": [], "total": [], "prev": None}
+        self._cap = cap
+        ns: dict[str, Any] = {"T": cap["t"].append, "EV": self._ev_inputs}
+        lines = ["def capture(t):", "    T(t)"]
+        for u in range(self.n_units):
+            if self._out_names[u]:
+                ns[f"O{u}"], ns[f"H{u}"] = cap["out"][u].append, self._hist[u]
+                lines.append(f"    O{u}(H{u}[0])")
+            if self._in_names[u]:
+                ns[f"I{u}"], ns[f"V{u}"] = cap["in"][u].append, self._inputs[u]
+                lines.append(f"    I{u}(V{u}[:])")
+            if self._ev_names[u]:
+                ns[f"E{u}"] = cap["ev"][u].append
+                lines.append(f"    E{u}(EV[{u}])")
+        if self.ports and not defer:
+            ns.update(PS=cap["step"].append, PT=cap["total"].append, S=self._port_step, Q=self._port_total)
+            lines += ["    PS(S[:])", "    PT(Q[:])"]
+        exec(compile("\n".join(lines), "<cosim.core capture>", "exec"), ns)  # noqa: S102 - generated from our own tables
+        return ns["capture"]
+
+    def take_block(self) -> "np.ndarray | None":
+        """The rows captured since the last call as one read-only float64 array (rows x
+        :meth:`columns`), or None if there are none; clears the capture."""
+        cap = self._cap
+        if cap is None or not cap["t"]:
+            return None
+        k = len(cap["t"])
+        arr = np.empty((k, len(self.columns())), dtype=np.float64)
+        arr[:, 0] = cap["t"]
+        c = 1
+        for key, names in (("out", self._out_names), ("in", self._in_names), ("ev", self._ev_names)):
+            for u in range(self.n_units):
+                w = len(names[u])
+                if w:
+                    arr[:, c:c + w] = np.array(cap[key][u], dtype=np.float64).reshape(k, w)
+                    cap[key][u].clear()
+                c += w
+        npt = len(self.ports)
+        if npt:
+            if self._defer_ports:
+                self._block_ports(arr, c)
+            else:
+                arr[:, c:c + 2 * npt:2] = np.array(cap["step"], dtype=np.float64).reshape(k, npt)
+                arr[:, c + 1:c + 2 * npt:2] = np.array(cap["total"], dtype=np.float64).reshape(k, npt)
+                cap["step"].clear()
+                cap["total"].clear()
+        cap["t"].clear()
+        arr.flags.writeable = False
+        return arr
+
+    def _port_columns(self) -> list[tuple[int, int, int, int]]:
+        """Per port: columns of a's velocity output, b's force output, a's force input, b's velocity input."""
+        out0 = [1 + sum(len(x) for x in self._out_names[:u]) for u in range(self.n_units)]
+        n_out = sum(len(x) for x in self._out_names)
+        in0 = [1 + n_out + sum(len(x) for x in self._in_names[:u]) for u in range(self.n_units)]
+        return [(out0[a] + ia, out0[b] + ib, in0[a] + ja, in0[b] + jb)
+                for (a, ja, b, ib, ia, jb, *_rest) in self._wiring]
+
+    def _block_ports(self, arr: "np.ndarray", c: int) -> None:
+        """The port columns of a block from its own columns: _update_ports' arithmetic, elementwise
+        and in the same order (running totals accumulated sequentially), so the same bits."""
+        cap = self._cap
+        h = self._h
+        prev = cap["prev"]
+        for k, ((cv, cf, cfu, cvu), w) in enumerate(zip(self._port_columns(), self._wiring)):
+            gf, of, gv, ov, sign = w.force_gain, w.force_offset, w.velocity_gain, w.velocity_offset, w.sign
+            v_new = arr[:, cv]
+            f_new = gf * arr[:, cf] + of
+            if prev is None:  # the first row (t0): nothing stepped yet
+                v_old = np.concatenate(([np.nan], v_new[:-1]))
+                f_old = np.concatenate(([np.nan], f_new[:-1]))
+            else:
+                v_old = np.concatenate(([prev[cv]], v_new[:-1]))
+                f_old = np.concatenate(([gf * prev[cf] + of], f_new[:-1]))
+            f_used = arr[:, cfu]
+            v_used = (arr[:, cvu] - ov) / gv
+            with np.errstate(all="ignore"):  # a diverging run: inf and NaN as the per-step floats give them
+                r = sign * h * (f_used * 0.5 * (v_old + v_new) - v_used * 0.5 * (f_old + f_new))
+            if prev is None:
+                r[0] = 0.0
+            total = np.cumsum(np.concatenate(([self._port_total[k]], r)))[1:]
+            if prev is None:
+                total[0] = self._port_total[k]
+            arr[:, c + 2 * k] = r
+            arr[:, c + 2 * k + 1] = total
+            self._port_step[k] = float(r[-1])
+            self._port_total[k] = float(total[-1])
+        cap["prev"] = arr[-1].copy()
 
     def columns(self) -> list[str]:
         """time, read outputs, connected inputs, event-written inputs, port energies."""
@@ -291,7 +423,7 @@ class Core:
         one sub-step per unit (``fast_ok``); power ports are updated as in end_macro_step.
         Binds the history lists.
         """
-        ns: dict[str, Any] = {"_refresh": self.refresh_outputs, "_ports": self._update_ports,
+        ns: dict[str, Any] = {"_ports": self._update_ports,
                               "_D": self._port_delta, "_DB": self._port_delta_b}
         corr = {}  # (unit, slot) -> correction term, as compute_inputs adds it
         if self._apply_correction:
@@ -333,12 +465,20 @@ class Core:
         if not sequential:
             for u in seq:
                 publish(u)
-        if self._refresh:
-            lines.append("    _refresh([" + ", ".join(f"H{u}[0]" for u in range(self.n_units)) + "])")
-            for u in self._refresh:
+        # gauss-seidel, constant extrapolation: a unit all of whose sources stepped before it,
+        # without correction terms, already stepped on the refreshed values (module docstring)
+        seq = list(seq)
+        before = {u: set(seq[:k]) for k, u in enumerate(seq)}
+        todo = [u for u in self._refresh if not (
+            self.skip_redundant_refresh and sequential and order == 0 and set(self._sources[u]) <= before[u]
+            and not any((u, j) in corr for j in range(len(self._routes[u]))))]
+        if todo:
+            ns["_refresh_units"] = self._refresh_units
+            lines.append(f"    _refresh_units({todo!r}, [" + ", ".join(f"H{u}[0]" for u in range(self.n_units)) + "])")
+            for u in todo:
                 lines.append(f"    H{u}[0] = _R[{u}]")
             ns["_R"] = self._refreshed
-        if self.ports:
+        if self.ports and not self._defer_ports:
             lines.append("    _ports()")
         exec(compile("\n".join(lines), "<cosim.core fast step>", "exec"), ns)  # noqa: S102 - generated from our own tables
         return ns["fast"]
@@ -390,6 +530,10 @@ class Core:
                     x += wq * hs[q][i]
             vals[j] = x if ident else g * x + o
         self._add_correction(u, vals)
+        # constant extrapolation from sources all published at t_n+1: these are the values
+        # a feedthrough refresh would set (module docstring)
+        self._at_end[u] = order == 0 and all(fresh[s] for s in self._sources[u]) and not (
+            self._apply_correction and self._unit_ports[u])
         return vals
 
     def inputs_from(self, u: int, outs: Sequence[Sequence[Any]], *, correction: bool = False) -> list[Any]:
@@ -411,6 +555,7 @@ class Core:
     def set_inputs(self, u: int, values: Sequence[Any]) -> None:
         """Write ``values`` (slot order) to unit u's connected inputs and record them as used."""
         self._inputs[u][:] = values
+        self._at_end[u] = False
         setter = self._setters[u]
         if setter is not None:
             setter(values)
@@ -419,6 +564,7 @@ class Core:
         """Record ``values`` as the inputs unit u applied over the step (observers, ports) without
         writing them to the unit (e.g. the mean of an input law)."""
         self._inputs[u][:] = values
+        self._at_end[u] = False
 
     def step(self, u: int, t: float, h: float) -> None:
         """Step unit u over [t, t + h] on the inputs it holds."""
@@ -467,6 +613,7 @@ class Core:
         finally:
             self._hist[source][:] = saved
             self._fresh[source] = False
+            self._stale(source)
 
     def advance_assuming(self, u: int, t: float, h: float, source: int, y: list[Any]) -> None:
         """:meth:`advance` unit u with unit ``source``'s sample at t + h taken as ``y`` (fresh);
@@ -484,10 +631,17 @@ class Core:
         hs.insert(0, y)
         del hs[self._keep :]
         self._fresh[u] = True
+        self._stale(u)
 
     def push_iterate(self, u: int, y: list[Any]) -> None:
         """Replace unit u's sample at t_n+1 by a new iterate."""
         self._hist[u][0] = y
+        self._stale(u)
+
+    def _stale(self, source: int) -> None:
+        """Unit source's newest sample changed: inputs computed from it are no longer current."""
+        for d in self._dependents[source]:
+            self._at_end[d] = False
 
     def save_state(self, u: int) -> object:
         """Unit u's state token (the unit must roll back)."""
@@ -506,20 +660,29 @@ class Core:
     def refresh_outputs(self, outs: list[list[Any]]) -> None:
         """Re-read the feedthrough units' outputs with their inputs at the values the
         sources have in ``outs`` (outputs at t_n+1, one list per unit; updated in place)."""
-        for u in self._refresh:
+        self._refresh_units(self._refresh, outs)
+
+    def _refresh_units(self, units: Sequence[int], outs: list[list[Any]]) -> None:
+        for u in units:
             self._setters[u](self.inputs_from(u, outs))
             outs[u] = self._refreshed[u] = self.read(u)
 
     def end_macro_step(self) -> None:
-        """Close the macro step: feedthrough refresh, fresh flags, power ports."""
+        """Close the macro step: feedthrough refresh (of the units it can change), fresh
+        flags, power ports."""
         fresh = self._fresh
         if self._refresh:
-            self.refresh_outputs([hs[0] for hs in self._hist])
-            for u in self._refresh:
-                self._hist[u][0] = self._refreshed[u]
+            at_end = self._at_end if self.skip_redundant_refresh else [False] * self.n_units
+            todo = [u for u in self._refresh if not at_end[u]]
+            if todo:
+                outs = [hs[0] for hs in self._hist]
+                self._refresh_units(todo, outs)
+                for u in todo:
+                    self._hist[u][0] = self._refreshed[u]
         for u in range(self.n_units):
             fresh[u] = False
-        if self.ports:
+            self._at_end[u] = False
+        if self.ports and not self._defer_ports:
             self._update_ports()
 
     def _update_ports(self) -> None:
@@ -534,7 +697,8 @@ class Core:
             f_old = gf * hb[1][ib] + of
             f_used = inputs[a][ja]
             v_used = (inputs[b][jb] - ov) / gv
-            r = sign * h * (f_used * 0.5 * (v_old + v_new) - v_used * 0.5 * (f_old + f_new))
+            with np.errstate(all="ignore"):  # a diverging run: inf and NaN as the per-step floats give them
+                r = sign * h * (f_used * 0.5 * (v_old + v_new) - v_used * 0.5 * (f_old + f_new))
             self._port_step[k] = r
             total = self._port_total[k] + r
             self._port_total[k] = total

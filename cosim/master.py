@@ -9,7 +9,10 @@ event is the only writer of an input from outside, and only of an unconnected in
 the algorithm sets every connected input from extrapolated source samples (plus the
 energy correction), steps the units (each in ``substeps`` equal sub-steps if asked,
 inputs re-extrapolated per sub-step) and reads their outputs at t_n+1; the power ports'
-residuals are updated; every observer receives the row at t_n+1.
+residuals are updated; every observer receives the row at t_n+1: an observer with
+``observe_block(rows)`` in blocks of up to ``block_rows`` rows (a read-only float64 array,
+one row per communication point, columns as below, Integer and Boolean values as exact
+floats; cosim.observers.base), any other as a list per row right after the step.
 
 The row an observer sees (columns fixed at start): ``time``, then every output of every
 unit as ``unit.variable``, then every connected input, then every event-written input, as
@@ -170,7 +173,10 @@ class Master:
     values at t_n+1 and their outputs re-read, so an output at t_n+1 does not carry the
     step-mean input (without this, such an output is only first-order accurate whatever
     the extrapolation). ``"auto"``: the units whose ``direct_feedthrough`` is True
-    (FMUUnit reads it from ModelStructure; pythonfmu FMUs always say True).
+    (FMUUnit reads it from ModelStructure; pythonfmu FMUs always say True);
+    block_rows: rows per block handed to block observers (``observe_block``; >= 1): a
+    divergence they detect stops the run at the end of the block, reported at the row
+    where it happened (module docstring).
     """
 
     def __init__(
@@ -187,6 +193,7 @@ class Master:
         events: Sequence[Event] = (),
         substeps: Mapping[str, int] | None = None,
         feedthrough: Sequence[str] | str = (),
+        block_rows: int = 256,
     ) -> None:
         if not (isinstance(macro_step, (int, float)) and math.isfinite(macro_step) and macro_step > 0):
             raise BadInput(f"macro_step must be a positive number of seconds, got {macro_step!r}", field="macro_step")
@@ -203,6 +210,9 @@ class Master:
         self.correction = correction
         self.measure_energy = measure_energy
         self.observers = list(observers)
+        if not isinstance(block_rows, int) or block_rows < 1:
+            raise BadInput(f"block_rows {block_rows!r} must be an integer >= 1", field="block_rows")
+        self.block_rows = block_rows
         self.substeps = dict(substeps or {})
         for name, m in self.substeps.items():
             if name not in system.variables:
@@ -274,6 +284,7 @@ class Master:
         n = 0
         loop0 = loop1 = cpu0 = cpu1 = None
         core: Core | None = None
+        blocks: _Blocks | None = None
         units = self.system.units
         started: list[Any] = []
         try:
@@ -304,9 +315,14 @@ class Master:
                 variables={f"{u.name}.{k}": v for u in units for k, v in self.system.variables[u.name].items()},
                 ports=[p.name for p in core.ports],
             )
-            observers = self.observers
-            for ob in observers:
+            for ob in self.observers:
                 ob.start(info)
+            block_obs = [ob for ob in self.observers if hasattr(ob, "observe_block")]
+            observers = [ob for ob in self.observers if not hasattr(ob, "observe_block")]
+            capture = core.make_capture(defer_ports=not observers) if block_obs else None
+            blocks = _Blocks(core, block_obs)
+            if capture is not None:
+                capture(t0)
             if observers:
                 row0 = core.row(t0)
                 for ob in observers:
@@ -321,6 +337,7 @@ class Master:
             compile_at = core.order if core.fast_ok else -1
             compile_fast = getattr(self.algorithm, "compile", None)
             write_event = core.write_event
+            k_block, block_rows = 1, self.block_rows
             loop0, cpu0 = _time.perf_counter(), _time.process_time()
             for n in range(n_total):
                 t = t0 + n * h
@@ -334,13 +351,22 @@ class Master:
                     fast(t, h)
                 else:
                     do_step(core, n, t, h)
+                t1 = t0 + (n + 1) * h
+                if capture is not None:
+                    capture(t1)
+                    k_block += 1
+                    if k_block >= block_rows:
+                        blocks.deliver()
+                        k_block = 0
                 if observers:
-                    t1 = t0 + (n + 1) * h
                     row = core.row(t1)
                     for ob in observers:
                         ob.observe(n + 1, t1, row)
             n = n_total
+            blocks.deliver()
             loop1, cpu1 = _time.perf_counter(), _time.process_time()
+        except _Tripped as exc:
+            status, message, error, n = "stopped", str(exc.error), exc.error, exc.steps
         except UnitError as exc:
             status, message, error = "stopped", str(exc), exc
         except KeyboardInterrupt as exc:
@@ -349,6 +375,15 @@ class Master:
             status, message, error = "failed", str(exc), exc
         except Exception as exc:  # noqa: BLE001 - a unit's own failure must still leave the partial results
             status, message, error = "failed", f"{type(exc).__name__}: {exc}", exc
+        if blocks is not None and status != "completed":
+            # the rows captured before the failure still reach the block observers; a
+            # divergence among them is the earlier, and so the reported, cause
+            try:
+                blocks.deliver()
+            except _Tripped as exc:
+                status, message, error, n = "stopped", str(exc.error), exc.error, min(n, exc.steps)
+            except Exception:  # noqa: BLE001 - the first error is the one to report
+                pass
         result = RunResult(
             status=status,
             steps=n,
@@ -381,3 +416,48 @@ class Master:
     def _event_step(self, e: Event) -> int:
         k = (e.time_s - self.t0) / self.h
         return max(0, int(math.ceil(k - 1e-9)))
+
+
+class _Tripped(Exception):
+    """A block observer stopped the run (UnitError) at a row: steps = rows before it, less the t0 row."""
+
+    def __init__(self, error: UnitError, steps: int) -> None:
+        super().__init__(str(error))
+        self.error, self.steps = error, steps
+
+
+class _Blocks:
+    """Hands the captured rows to the block observers, in order; a UnitError one of them
+    raises (e.g. a divergence) is located at its row (by time): the observers after it get
+    the rows before that row, the run reports the steps up to the row before it."""
+
+    def __init__(self, core: Core, observers: list[Any]) -> None:
+        self.core, self.observers = core, observers
+        self.delivered = 0  # rows handed on so far (row 0 is t0)
+
+    def deliver(self) -> None:
+        if not self.observers:
+            return
+        rows = self.core.take_block()
+        if rows is None:
+            return
+        n0 = self.delivered
+        self.delivered += len(rows)
+        for j, ob in enumerate(self.observers):
+            try:
+                ob.observe_block(rows)
+            except UnitError as exc:
+                k = _row_at(rows, exc.time)
+                for later in self.observers[j + 1:]:
+                    if k:
+                        later.observe_block(rows[:k])
+                raise _Tripped(exc, max(0, n0 + k - 1)) from exc
+
+
+def _row_at(rows: Any, t: float | None) -> int:
+    """Index of the row at time t in a block (the last row if t is not one of its times)."""
+    if t is not None:
+        hits = (rows[:, 0] == t).nonzero()[0]
+        if len(hits):
+            return int(hits[0])
+    return len(rows) - 1

@@ -146,6 +146,7 @@ class DivergenceWatch:
         self._num: list[int] = []
         self._watch: list[tuple[int, float, str]] = []
         self._cols: list[str] = []
+        self._first = True
 
     def needs(self, available: list[str]) -> list[str]:
         return [c for c in (f"{self.unit}.hull.az", f"{self.unit}.hull.pitch") if c in available]
@@ -155,23 +156,41 @@ class DivergenceWatch:
         self._num = [i for i, c in enumerate(info.columns)
                      if c == "time" or (info.variables.get(c) is None or info.variables[c].type in ("Real", "Integer"))]
         self._watch = []
+        self._first = True
         for var, lim in zip(("hull.az", "hull.pitch"), self.limits):
             name = f"{self.unit}.{var}"
             if name in info.columns:
                 self._watch.append((info.columns.index(name), lim, name))
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
-        if n == 0:  # columns undefined from the start (e.g. track.tension of the band: NaN) are not states
-            self._num = [i for i in self._num if math.isfinite(row[i])]
-        s = 0.0
-        for i in self._num:
-            s += row[i]
-        if not math.isfinite(s):
-            bad = [self._cols[i] for i in self._num if not math.isfinite(row[i])]
-            self._trip(t, f"non-finite values at t = {t:.6g} s in {', '.join(bad[:5]) or 'an overflowing sum'}")
-        for i, lim, name in self._watch:
-            if abs(row[i]) > lim:
-                self._trip(t, f"|{name}| = {abs(row[i]):.3g} exceeds {lim:g} at t = {t:.6g} s")
+        import numpy as np
+
+        self.observe_block(np.asarray([row], dtype=np.float64))
+
+    def observe_block(self, rows: Any) -> None:
+        """Trip at the first row of the block with a non-finite state or a hull past its limit."""
+        import numpy as np
+
+        if self._first:  # columns undefined from the start (e.g. track.tension of the band: NaN) are not states
+            self._first = False
+            self._num = [i for i in self._num if math.isfinite(rows[0, i])]
+        sub = rows[:, self._num]
+        with np.errstate(over="ignore", invalid="ignore"):
+            bad = ~np.isfinite(sub.sum(axis=1)) | ~np.isfinite(sub).all(axis=1)
+        over = [np.abs(rows[:, i]) > lim for i, lim, _ in self._watch]
+        hit = bad.copy()
+        for o in over:
+            hit |= o
+        if not hit.any():
+            return
+        j = int(np.argmax(hit))
+        t = float(rows[j, 0])
+        if bad[j]:
+            names = [self._cols[i] for i in self._num if not math.isfinite(rows[j, i])]
+            self._trip(t, f"non-finite values at t = {t:.6g} s in {', '.join(names[:5]) or 'an overflowing sum'}")
+        for (i, lim, name), o in zip(self._watch, over):
+            if o[j]:
+                self._trip(t, f"|{name}| = {abs(rows[j, i]):.3g} exceeds {lim:g} at t = {t:.6g} s")
 
     def _trip(self, t: float, why: str) -> None:
         self.tripped = f"diverged: {why}"
@@ -186,7 +205,8 @@ class _Decimated:
 
     def __init__(self, inner: Any, every: int) -> None:
         self.inner, self.every = inner, every
-        self._last: tuple[int, float, list[Any]] | None = None
+        self._last: tuple[int, float, Any] | None = None
+        self._n = 0  # rows seen (observe_block)
 
     def needs(self, available: list[str]) -> list[str] | None:
         needs = getattr(self.inner, "needs", None)
@@ -202,9 +222,29 @@ class _Decimated:
         else:
             self._last = (n, t, list(row))
 
+    def observe_block(self, rows: Any) -> None:
+        import numpy as np
+
+        n0, self._n = self._n, self._n + len(rows)
+        ns = np.arange(n0, self._n)
+        keep = ns % self.every == 0
+        if hasattr(self.inner, "observe_block"):
+            if keep.any():
+                self.inner.observe_block(rows[keep])
+        else:
+            for k in np.flatnonzero(keep):
+                self.inner.observe(int(ns[k]), float(rows[k, 0]), rows[k].tolist())
+        self._last = None if keep[-1] else (self._n - 1, float(rows[-1, 0]), rows[-1:])
+
     def finish(self, result: Any) -> None:
         if self._last is not None:
-            self.inner.observe(*self._last)
+            n, t, last = self._last
+            if isinstance(last, list):
+                self.inner.observe(n, t, last)
+            elif hasattr(self.inner, "observe_block"):
+                self.inner.observe_block(last)
+            else:
+                self.inner.observe(n, t, last[0].tolist())
         self.inner.finish(result)
 
 
@@ -216,6 +256,7 @@ class _Progress:
         self.bar = None
         self._every = 1
         self._done = 0
+        self._rows = 0
 
     def needs(self, available: list[str]) -> list[str]:
         return []
@@ -229,6 +270,13 @@ class _Progress:
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
         if n and n % self._every == 0 and self.bar is not None:
+            self.bar.update(n - self._done)
+            self._done = n
+
+    def observe_block(self, rows: Any) -> None:
+        self._rows += len(rows)
+        n = self._rows - 1  # steps done
+        if n - self._done >= self._every and self.bar is not None:
             self.bar.update(n - self._done)
             self._done = n
 

@@ -48,27 +48,42 @@ class Breakdowns(Observer):
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
         self._t = t
-        st = self._state
         for k, i in enumerate(self._idx):
             v = int(row[i])
-            if v != st[k]:
-                ev = self._open[k]
-                if ev is not None:
-                    ev["end_s"] = t
-                    ev["duration_s"] = t - ev["start_s"]
-                    self._open[k] = None
-                if v != 0:
-                    ev = {
-                        "cylinder": self.cylinders[k],
-                        "stop": "top" if v > 0 else "bottom",
-                        "value": 1 if v > 0 else -1,
-                        "start_s": t,
-                        "end_s": None,
-                        "duration_s": None,
-                    }
-                    self.events.append(ev)
-                    self._open[k] = ev
-                st[k] = v
+            if v != self._state[k]:
+                self._change(k, v, t)
+
+    def observe_block(self, rows: Any) -> None:
+        """The same per block: only the rows where a cylinder's end_stop changes are visited."""
+        import numpy as np
+
+        times = rows[:, 0]
+        self._t = float(times[-1])
+        for k, i in enumerate(self._idx):
+            v = rows[:, i].astype(np.int64)  # int() of each value, as observe does
+            prev = np.concatenate(([self._state[k]], v[:-1]))
+            for j in np.flatnonzero(v != prev):
+                self._change(k, int(v[j]), float(times[j]))
+
+    def _change(self, k: int, v: int, t: float) -> None:
+        """Cylinder slot k's end_stop became v at time t: close its open event, open a new one."""
+        ev = self._open[k]
+        if ev is not None:
+            ev["end_s"] = t
+            ev["duration_s"] = t - ev["start_s"]
+            self._open[k] = None
+        if v != 0:
+            ev = {
+                "cylinder": self.cylinders[k],
+                "stop": "top" if v > 0 else "bottom",
+                "value": 1 if v > 0 else -1,
+                "start_s": t,
+                "end_s": None,
+                "duration_s": None,
+            }
+            self.events.append(ev)
+            self._open[k] = ev
+        self._state[k] = v
 
     def finish(self, result: Any) -> None:
         for ev in self._open:

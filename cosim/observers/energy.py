@@ -44,6 +44,18 @@ class InterfaceEnergy(Observer):
                 self._peak_total[k] = abs(tot)
             self._total[k] = tot
 
+    def observe_block(self, rows: Any) -> None:
+        """The same per block (a NaN residual is skipped by the peaks, as in observe)."""
+        import numpy as np
+
+        for k, (i, j) in enumerate(self._idx):
+            for col, peaks in ((rows[:, i], self._peak_step), (rows[:, j], self._peak_total)):
+                a = np.abs(col)
+                a = a[~np.isnan(a)]
+                if len(a) and a.max() > peaks[k]:
+                    peaks[k] = float(a.max())
+            self._total[k] = float(rows[-1, j])
+
     def summary(self) -> dict[str, dict[str, float]]:
         return {
             p: {"total_J": self._total[k], "peak_abs_total_J": self._peak_total[k], "peak_abs_step_J": self._peak_step[k]}

@@ -93,14 +93,20 @@ class PortSignCheck(Observer):
         self._rows = 0
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
-        if self._rows >= self.max_rows:
+        import numpy as np
+
+        self.observe_block(np.asarray([row], dtype=np.float64))
+
+    def observe_block(self, rows: Any) -> None:
+        take = min(len(rows), self.max_rows - self._rows)
+        if take <= 0:
             return
-        self._rows += 1
+        self._rows += take
         for k, (ix, jf, iv) in enumerate(self._idx):
             if ix >= 0:
-                self._x[k].append(float(row[ix]))
-                self._f[k].append(float(row[jf]))
-                self._v[k].append(float(row[iv]) if iv >= 0 else 0.0)
+                self._x[k].extend(rows[:take, ix].tolist())
+                self._f[k].extend(rows[:take, jf].tolist())
+                self._v[k].extend(rows[:take, iv].tolist() if iv >= 0 else [0.0] * take)
 
     def finish(self, result: Any) -> None:
         pass

@@ -9,7 +9,11 @@ failure or Ctrl-C, none: ``finish`` flushes). Formats:
   (readable even if the process dies hard); ``finish`` merges them into ``path`` and
   removes the parts. :func:`read_recording` reads either form.
 
-Columns are the master's row columns (``time`` in s, ``unit.variable`` in SI).
+Columns are the master's row columns (``time`` in s, ``unit.variable`` in SI), each
+written with its variable's type (Real float64, Integer int64, Boolean bool). Both take
+the master's blocks of rows (``observe_block``) as well as single rows; parquet chunks
+are built from the block's arrays with pyarrow directly (no pandas: converting Python
+lists makes pyarrow import it, ~0.8 s).
 :class:`MemoryRecorder` keeps the rows in memory (tests, small runs).
 """
 from __future__ import annotations
@@ -20,8 +24,10 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cosim.errors import BadInput
-from cosim.observers.base import Observer
+from cosim.observers.base import Observer, typed_column
 
 __all__ = ["Recorder", "MemoryRecorder", "read_recording"]
 
@@ -32,6 +38,7 @@ class _Columns:
     wanted: list[str] | None
     columns: list[str]
     _idx: list[int] | None
+    _types: list[str]
 
     def needs(self, available: list[str]) -> list[str] | None:
         return None if self.wanted is None else list(self.wanted)
@@ -45,6 +52,12 @@ class _Columns:
 
             self._idx = [column_index(info.columns, c, type(self).__name__) for c in self.wanted]
             self.columns = list(self.wanted)
+        self._types = [(info.variables.get(c).type if info.variables.get(c) is not None else "Real")
+                       for c in self.columns]
+
+    def _pick(self, rows: Any) -> Any:
+        """The kept columns of a block."""
+        return rows if self._idx is None else rows[:, self._idx]
 
 
 class MemoryRecorder(_Columns, Observer):
@@ -55,6 +68,7 @@ class MemoryRecorder(_Columns, Observer):
         self.columns: list[str] = []
         self.rows: list[list[Any]] = []
         self._idx: list[int] | None = None
+        self._types: list[str] = []
         self.result: Any = None
 
     def start(self, info: Any) -> None:
@@ -65,6 +79,12 @@ class MemoryRecorder(_Columns, Observer):
             self.rows.append(row)
         else:
             self.rows.append([row[i] for i in self._idx])
+
+    def observe_block(self, rows: Any) -> None:
+        """The rows of a block as lists of Python values of each column's type."""
+        sel = self._pick(rows)
+        cols = [typed_column(sel[:, k], typ) for k, typ in enumerate(self._types)]
+        self.rows.extend(map(list, zip(*cols)))
 
     def finish(self, result: Any) -> None:
         self.result = result
@@ -104,7 +124,9 @@ class Recorder(_Columns, Observer):
         self.flush_every = int(flush_every)
         self.wanted = columns
         self.rows_written = 0
-        self._buf: list[list[Any]] = []
+        self._buf: list[list[Any]] = []  # single rows (observe)
+        self._blocks: list[Any] = []     # arrays of rows, kept columns only (observe_block)
+        self._nblock = 0
         self._idx: list[int] | None = None
         self.columns: list[str] = []
         self._types: list[str] = []
@@ -115,9 +137,6 @@ class Recorder(_Columns, Observer):
 
     def start(self, info: Any) -> None:
         self._select(info)
-        self._types = [
-            (info.variables.get(c).type if info.variables.get(c) is not None else "Real") for c in self.columns
-        ]
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if self.format == "csv":
             self._fh = open(self.path, "w", newline="")
@@ -133,40 +152,78 @@ class Recorder(_Columns, Observer):
                 self.path.unlink()
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
+        if self._blocks:
+            self._flush_blocks(everything=True)
         idx = self._idx
         self._buf.append(row if idx is None else [row[i] for i in idx])
         if len(self._buf) >= self.flush_every:
             self.flush()
 
+    def observe_block(self, rows: Any) -> None:
+        """Keep a block's rows; write a chunk per ``flush_every`` rows."""
+        if self._buf:
+            self.flush()
+        self._blocks.append(self._pick(rows))
+        self._nblock += len(rows)
+        if self._nblock >= self.flush_every:
+            self._flush_blocks(everything=False)
+
     def flush(self) -> None:
         """Write the buffered rows now."""
-        if not self._buf:
-            return
-        if self.format == "csv":
-            self._writer.writerows(self._buf)
-            self._fh.flush()
-            os.fsync(self._fh.fileno())
-        else:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
+        if self._buf:
+            rows, self._buf = self._buf, []
+            if self.format == "csv":
+                self._write_csv(rows)
+            else:
+                self._write_part(np.array(rows, dtype=np.float64).reshape(len(rows), len(self.columns)))
+            self.rows_written += len(rows)
+        self._flush_blocks(everything=True)
 
-            cols = list(zip(*self._buf))
-            arrays = []
-            for name, typ, col in zip(self.columns, self._types, cols):
-                if typ == "Boolean":
-                    arrays.append(pa.array(col, type=pa.bool_()))
-                elif typ == "Integer":
-                    arrays.append(pa.array(col, type=pa.int64()))
-                else:
-                    arrays.append(pa.array(col, type=pa.float64()))
-            table = pa.Table.from_arrays(arrays, names=self.columns)
-            part = self._parts / f"part-{self._nparts:05d}.parquet"
-            tmp = part.with_suffix(".tmp")
-            pq.write_table(table, tmp)
-            os.replace(tmp, part)
-            self._nparts += 1
-        self.rows_written += len(self._buf)
-        self._buf = []
+    def _flush_blocks(self, *, everything: bool) -> None:
+        """Write the kept blocks in chunks of flush_every rows (the rest too if everything)."""
+        if not self._blocks:
+            return
+        arr = self._blocks[0] if len(self._blocks) == 1 else np.concatenate(self._blocks)
+        self._blocks, self._nblock = [], 0
+        k = self.flush_every
+        end = len(arr) if everything else len(arr) - len(arr) % k
+        for a in range(0, end, k):
+            chunk = arr[a:min(a + k, end)]
+            if self.format == "csv":
+                self._write_csv(list(map(list, zip(*(typed_column(chunk[:, j], t) for j, t in enumerate(self._types))))))
+            else:
+                self._write_part(chunk)
+            self.rows_written += len(chunk)
+        if end < len(arr):
+            self._blocks, self._nblock = [arr[end:]], len(arr) - end
+
+    def _write_csv(self, rows: list[list[Any]]) -> None:
+        self._writer.writerows(rows)
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def _write_part(self, chunk: Any) -> None:
+        """One complete parquet file of a chunk (rows x columns, float64), each column as its type."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        n = len(chunk)
+        arrays = []
+        for j, typ in enumerate(self._types):
+            col = chunk[:, j]
+            if typ == "Boolean":
+                buf, pt = np.packbits(col != 0, bitorder="little"), pa.bool_()
+            elif typ == "Integer":
+                buf, pt = col.astype(np.int64), pa.int64()
+            else:
+                buf, pt = np.ascontiguousarray(col, dtype=np.float64), pa.float64()
+            arrays.append(pa.Array.from_buffers(pt, n, [None, pa.py_buffer(buf)]))
+        table = pa.Table.from_arrays(arrays, names=self.columns)
+        part = self._parts / f"part-{self._nparts:05d}.parquet"
+        tmp = part.with_suffix(".tmp")
+        pq.write_table(table, tmp)
+        os.replace(tmp, part)
+        self._nparts += 1
 
     def finish(self, result: Any) -> None:
         self.flush()

@@ -6,12 +6,15 @@ AA its pitch angular acceleration (rad/s2), PA its pitch angle (rad). Displaceme
 taken from the static equilibrium: BD = hull.z minus its value at the first sample of
 the window and PA = hull.pitch minus its value there, unless the equilibrium values are
 given (``bounce_reference_m`` / ``pitch_reference_rad``). The window is [t_start, t_end]
-(s; default the whole run) and is reported with the result. Streaming: O(1) per row.
+(s; default the whole run) and is reported with the result. Streaming: O(1) memory,
+rows taken in blocks (one code path: ``observe`` hands its row on as a block of one).
 """
 from __future__ import annotations
 
 import math
 from typing import Any
+
+import numpy as np
 
 from cosim.observers.base import Observer, column_index
 
@@ -35,12 +38,15 @@ class _Acc:
         self.sq = 0.0
         self.n = 0
 
-    def add(self, v: float) -> None:
-        a = abs(v)
-        if a > self.peak:
-            self.peak = a
-        self.sq += v * v
-        self.n += 1
+    def add(self, v) -> None:
+        """Take the samples v (1-D float array): the peak skips NaN as ``a > peak`` does,
+        the sum of squares runs in sample order (the bits of a running Python sum)."""
+        a = np.abs(v)
+        a = a[~np.isnan(a)]
+        if len(a) and a.max() > self.peak:
+            self.peak = float(a.max())
+        self.sq = float(np.cumsum(np.concatenate(([self.sq], v * v)))[-1])
+        self.n += len(v)
 
     def cf(self) -> float:
         if self.n == 0 or self.sq <= 0:
@@ -89,23 +95,32 @@ class RideMetrics(Observer):
         self._first_t = self._last_t = None
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
-        if self.t_start is not None and t < self.t_start - 1e-12:
-            return
-        if self.t_end is not None and t > self.t_end + 1e-12:
+        self.observe_block(np.asarray([row], dtype=np.float64))
+
+    def observe_block(self, rows: Any) -> None:
+        t = rows[:, 0]
+        keep = np.ones(len(t), dtype=bool)
+        if self.t_start is not None:
+            keep &= ~(t < self.t_start - 1e-12)
+        if self.t_end is not None:
+            keep &= ~(t > self.t_end + 1e-12)
+        if not keep.all():
+            rows = rows[keep]
+        if not len(rows):
             return
         i_ba, i_bd, i_aa, i_pa = self._idx
         if self._first_t is None:
-            self._first_t = t
+            self._first_t = float(rows[0, 0])
             if self.ref_bd is None:
-                self.ref_bd = row[i_bd]
+                self.ref_bd = float(rows[0, i_bd])
             if self.ref_pa is None:
-                self.ref_pa = row[i_pa]
-        self._last_t = t
+                self.ref_pa = float(rows[0, i_pa])
+        self._last_t = float(rows[-1, 0])
         a = self._acc
-        a[0].add(row[i_ba])
-        a[1].add(row[i_bd] - self.ref_bd)
-        a[2].add(row[i_aa])
-        a[3].add(row[i_pa] - self.ref_pa)
+        a[0].add(rows[:, i_ba])
+        a[1].add(rows[:, i_bd] - self.ref_bd)
+        a[2].add(rows[:, i_aa])
+        a[3].add(rows[:, i_pa] - self.ref_pa)
 
     def summary(self) -> dict[str, Any]:
         cfs = [a.cf() for a in self._acc]
