@@ -237,8 +237,11 @@ class TrackedChassis:
             if len(idx) == 1:
                 k = idx[0]
                 return lambda: [float(work[k])]
-            pick = operator.itemgetter(*idx)
-            return lambda: list(pick(work.tolist()))
+            lo, hi = min(idx), max(idx) + 1
+            if idx == list(range(lo, hi)):  # a run of the work array: one slice read
+                return lambda: work[lo:hi].tolist()
+            pick = operator.itemgetter(*(k - lo for k in idx))
+            return lambda: list(pick(work[lo:hi].tolist()))
         u = self._u
         fns = [self._getters[n] if n in self._getters else (lambda k=_INPUT_INDEX[n]: u[k]) for n in names]
         return lambda: [float(f()) for f in fns]
@@ -250,7 +253,10 @@ class TrackedChassis:
         for n in names:
             if n not in _INPUT_INDEX:
                 raise KeyError(f"chassis input {n!r} does not exist; inputs are {sorted(_INPUT_INDEX)}")
-        idx = np.array([_INPUT_INDEX[n] for n in names], dtype=np.intp)
+        slots = [_INPUT_INDEX[n] for n in names]
+        # a run of slots in order: a slice (writing through a fancy index costs twice as much)
+        idx = slice(slots[0], slots[-1] + 1) if slots and slots == list(range(slots[0], slots[0] + len(slots))) \
+            else np.array(slots, dtype=np.intp)
         u = self._u
         isfinite = math.isfinite
 

@@ -43,13 +43,14 @@ so setting them again and re-reading its outputs gives the same bits; ``end_macr
 and the generated step leave such a unit alone (``skip_redundant_refresh``).
 
 Rows for the observers (the master's part): :meth:`row` builds one row as a list;
-:meth:`make_capture` gives a generated ``capture(t)`` that keeps references to the
-step's samples and copies of its inputs, and :meth:`take_block` turns the captured rows
-into one float64 array (columns :meth:`columns`; Integer and Boolean values as exact
-floats), filling the port columns when they are computed per block.
+:meth:`make_capture` gives a generated ``capture(t)`` that packs the row into bytes,
+and :meth:`take_block` turns the captured rows into one float64 array (columns
+:meth:`columns`; Integer and Boolean values as exact floats), filling the port columns
+when they are computed per block.
 """
 from __future__ import annotations
 
+import operator
 from collections.abc import Mapping, Sequence
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -262,7 +263,7 @@ class Core:
 
     def write_event(self, u: int, slot: int, value: Any) -> None:
         """Write an event's value into unit u's event-written input ``slot`` (and the unit)."""
-        vals = self._ev_inputs[u] = list(self._ev_inputs[u])  # a new list: captured rows keep the old one
+        vals = self._ev_inputs[u]
         vals[slot] = value
         self._ev_setters[u](vals)
 
@@ -300,62 +301,57 @@ class Core:
     def make_capture(self, *, defer_ports: bool):
         """A generated ``capture(t)`` keeping the row at time t (s) for :meth:`take_block`.
 
-        It keeps references to the units' newest samples (published samples are never
-        modified), copies of the connected inputs (the core overwrites them in place) and
-        the event-written inputs (write_event replaces that list). defer_ports: compute the
-        port columns per block in :meth:`take_block` instead of per step (only when no
-        correction is applied and nothing reads them during the run).
+        The row is packed at once into bytes (C doubles: one struct call per step, half
+        the cost of converting Python lists to an array later), in the order of
+        :meth:`columns`. defer_ports: compute the port columns per block in
+        :meth:`take_block` instead of per step (only when no correction is applied and
+        nothing reads them during the run).
         """
+        import struct
+
         defer = bool(defer_ports and self.ports and not self._apply_correction and not self.port_residuals_each_step)
         self._defer_ports = defer
-        cap: dict[str, Any] = {"t": [], "out": [[] for _ in self.units], "in": [[] for _ in self.units],
-                               "ev": [[] for _ in self.units], "step": [], "total": [], "prev": None}
-        self._cap = cap
-        ns: dict[str, Any] = {"T": cap["t"].append, "EV": self._ev_inputs}
-        lines = ["def capture(t):", "    T(t)"]
+        parts = ["t"]
+        ns: dict[str, Any] = {"EV": self._ev_inputs}
         for u in range(self.n_units):
             if self._out_names[u]:
-                ns[f"O{u}"], ns[f"H{u}"] = cap["out"][u].append, self._hist[u]
-                lines.append(f"    O{u}(H{u}[0])")
+                ns[f"H{u}"] = self._hist[u]
+                parts.append(f"*H{u}[0]")
+        for u in range(self.n_units):
             if self._in_names[u]:
-                ns[f"I{u}"], ns[f"V{u}"] = cap["in"][u].append, self._inputs[u]
-                lines.append(f"    I{u}(V{u}[:])")
+                ns[f"V{u}"] = self._inputs[u]
+                parts.append(f"*V{u}")
+        for u in range(self.n_units):
             if self._ev_names[u]:
-                ns[f"E{u}"] = cap["ev"][u].append
-                lines.append(f"    E{u}(EV[{u}])")
+                parts.append(f"*EV[{u}]")
+        width = len(self.columns()) - (2 * len(self.ports) if defer else 0)
         if self.ports and not defer:
-            ns.update(PS=cap["step"].append, PT=cap["total"].append, S=self._port_step, Q=self._port_total)
-            lines += ["    PS(S[:])", "    PT(Q[:])"]
-        exec(compile("\n".join(lines), "<cosim.core capture>", "exec"), ns)  # noqa: S102 - generated from our own tables
+            ns.update(S=self._port_step, Q=self._port_total)
+            parts += [f"{x}[{k}]" for k in range(len(self.ports)) for x in ("S", "Q")]
+        rows: list[bytes] = []
+        self._cap = {"rows": rows, "width": width, "prev": None}
+        ns.update(A=rows.append, P=struct.Struct(f"<{width}d").pack)
+        src = f"def capture(t):\n    A(P({', '.join(parts)}))"
+        exec(compile(src, "<cosim.core capture>", "exec"), ns)  # noqa: S102 - generated from our own tables
         return ns["capture"]
 
     def take_block(self) -> "np.ndarray | None":
         """The rows captured since the last call as one read-only float64 array (rows x
         :meth:`columns`), or None if there are none; clears the capture."""
         cap = self._cap
-        if cap is None or not cap["t"]:
+        if cap is None or not cap["rows"]:
             return None
-        k = len(cap["t"])
-        arr = np.empty((k, len(self.columns())), dtype=np.float64)
-        arr[:, 0] = cap["t"]
-        c = 1
-        for key, names in (("out", self._out_names), ("in", self._in_names), ("ev", self._ev_names)):
-            for u in range(self.n_units):
-                w = len(names[u])
-                if w:
-                    arr[:, c:c + w] = np.array(cap[key][u], dtype=np.float64).reshape(k, w)
-                    cap[key][u].clear()
-                c += w
-        npt = len(self.ports)
-        if npt:
-            if self._defer_ports:
-                self._block_ports(arr, c)
-            else:
-                arr[:, c:c + 2 * npt:2] = np.array(cap["step"], dtype=np.float64).reshape(k, npt)
-                arr[:, c + 1:c + 2 * npt:2] = np.array(cap["total"], dtype=np.float64).reshape(k, npt)
-                cap["step"].clear()
-                cap["total"].clear()
-        cap["t"].clear()
+        rows = cap["rows"]
+        k, width = len(rows), cap["width"]
+        packed = np.frombuffer(b"".join(rows), dtype=np.float64).reshape(k, width)
+        rows.clear()
+        ncol = len(self.columns())
+        if width == ncol:
+            arr = packed  # read-only already: a view of the bytes
+        else:
+            arr = np.empty((k, ncol), dtype=np.float64)
+            arr[:, :width] = packed
+            self._block_ports(arr, width)
         arr.flags.writeable = False
         return arr
 
@@ -445,8 +441,12 @@ class Core:
             lines.append(f"    del H{u}[{self._keep}:]")
 
         for u in seq:
+            plain: dict[int, list[tuple[int, int]]] = {}  # source -> (slot, output) copied as they are
             for j, (src, i, g, o, real, ident) in enumerate(self._routes[u]):
                 fresh = sequential and src in done
+                if (order == 0 or not real) and ident and (u, j) not in corr:
+                    plain.setdefault(src, []).append((j, i))
+                    continue
                 if order == 0 or not real:
                     x = f"H{src}[0][{i}]"
                 else:
@@ -456,6 +456,15 @@ class Core:
                 if (u, j) in corr:
                     val = f"({val}) + {corr[(u, j)]}"
                 lines.append(f"    V{u}[{j}] = {val}")
+            for src, pairs in plain.items():
+                # one C-level pick per source instead of an index and a store per slot
+                slots, outs = [j for j, _ in pairs], [i for _, i in pairs]
+                lo = slots[0]
+                if slots == list(range(lo, lo + len(slots))) and len(outs) > 1:
+                    ns[f"K{u}_{src}"] = operator.itemgetter(*outs)
+                    lines.append(f"    V{u}[{lo}:{lo + len(slots)}] = K{u}_{src}(H{src}[0])")
+                else:
+                    lines += [f"    V{u}[{j}] = H{src}[0][{i}]" for j, i in pairs]
             if self._routes[u]:
                 lines.append(f"    S{u}(V{u})")
             lines.append(f"    T{u}(t, h)")

@@ -30,6 +30,7 @@ Entry point::
 """
 from __future__ import annotations
 
+import gc
 import math
 import time as _time
 from collections.abc import Iterable, Mapping, Sequence
@@ -285,6 +286,7 @@ class Master:
         loop0 = loop1 = cpu0 = cpu1 = None
         core: Core | None = None
         blocks: _Blocks | None = None
+        frozen = False
         units = self.system.units
         started: list[Any] = []
         try:
@@ -338,6 +340,11 @@ class Master:
             compile_fast = getattr(self.algorithm, "compile", None)
             write_event = core.write_event
             k_block, block_rows = 1, self.block_rows
+            # what exists before the loop (modules, models, units) is never garbage of the
+            # loop: frozen, the collector's full passes visit only the loop's own objects
+            # (they were 6 % of the loop, each pass walking numba's and pybullet's heaps)
+            gc.freeze()
+            frozen = True
             loop0, cpu0 = _time.perf_counter(), _time.process_time()
             for n in range(n_total):
                 t = t0 + n * h
@@ -375,6 +382,8 @@ class Master:
             status, message, error = "failed", str(exc), exc
         except Exception as exc:  # noqa: BLE001 - a unit's own failure must still leave the partial results
             status, message, error = "failed", f"{type(exc).__name__}: {exc}", exc
+        if frozen:
+            gc.unfreeze()
         if blocks is not None and status != "completed":
             # the rows captured before the failure still reach the block observers; a
             # divergence among them is the earlier, and so the reported, cause

@@ -5,10 +5,14 @@ crash or Ctrl-C loses at most the rows since the last flush (and on a Python-lev
 failure or Ctrl-C, none: ``finish`` flushes). Formats:
 
 * ``csv``: one file, header then chunks of rows, flushed and fsync'ed per chunk.
-* ``parquet``: each chunk is a complete Arrow IPC file ``<stem>.parts/part-NNNNN.arrow``
-  (readable even if the process dies hard; writing one costs a seventh of a parquet
-  chunk's encoding); ``finish`` writes them into ``path`` as one parquet file and removes
-  the parts. :func:`read_recording` reads either form (and parquet parts of older runs).
+* ``parquet``: each chunk is appended as one record batch to an Arrow IPC stream
+  ``<stem>.parts/rows.arrows`` (written straight to the operating system, so the
+  batches written survive the process dying hard; a batch costs a tenth of a parquet
+  chunk's encoding and no new file); ``finish`` writes the stream into ``path`` as one
+  parquet file (dictionary encoding for Integer and Boolean columns only: for floats it
+  cost 5x the time and made the file larger) and removes the parts.
+  :func:`read_recording` reads either form: the complete batches of a stream cut short
+  by a crash, and the parquet parts older runs left.
 
 Columns are the master's row columns (``time`` in s, ``unit.variable`` in SI), each
 written with its variable's type (Real float64, Integer int64, Boolean bool). Both take
@@ -134,7 +138,7 @@ class Recorder(_Columns, Observer):
         self._fh = None
         self._writer = None
         self._parts: Path | None = None
-        self._nparts = 0
+        self._stream: Any = None  # (file, ipc writer) once the first chunk is written
 
     def start(self, info: Any) -> None:
         self._select(info)
@@ -220,12 +224,10 @@ class Recorder(_Columns, Observer):
                 buf, pt = np.ascontiguousarray(col, dtype=np.float64), pa.float64()
             arrays.append(pa.Array.from_buffers(pt, n, [None, pa.py_buffer(buf)]))
         table = pa.Table.from_arrays(arrays, names=self.columns)
-        part = self._parts / f"part-{self._nparts:05d}.arrow"
-        tmp = part.with_suffix(".tmp")
-        with pa.OSFile(str(tmp), "wb") as f, ipc.new_file(f, table.schema) as w:
-            w.write_table(table)
-        os.replace(tmp, part)
-        self._nparts += 1
+        if self._stream is None:
+            f = pa.OSFile(str(self._parts / _STREAM), "wb")
+            self._stream = (f, ipc.new_stream(f, table.schema))
+        self._stream[1].write_table(table)
 
     def finish(self, result: Any) -> None:
         self.flush()
@@ -239,14 +241,18 @@ class Recorder(_Columns, Observer):
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        parts = sorted(self._parts.glob("part-*.arrow"))
-        if parts:
-            table = pa.concat_tables([_read_part(p) for p in parts])
+        if self._stream is not None:
+            f, w = self._stream
+            w.close()
+            f.close()
+            self._stream = None
+            table = _read_stream(self._parts / _STREAM)
         else:
             table = pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), 0, [None, pa.py_buffer(b"")])
                                           for _ in self.columns], names=self.columns)
         tmp = self.path.with_name(self.path.name + ".tmp")
-        pq.write_table(table, tmp)
+        coded = [c for c, t in zip(self.columns, self._types) if t in ("Integer", "Boolean")]
+        pq.write_table(table, tmp, use_dictionary=coded)
         os.replace(tmp, self.path)
         shutil.rmtree(self._parts)
         self._parts = None
@@ -262,20 +268,32 @@ def read_recording(path: str | os.PathLike):
     if path.exists():
         return pd.read_parquet(path)
     parts_dir = path.with_name(path.stem + ".parts")
-    parts = sorted(parts_dir.glob("part-*.arrow")) or sorted(parts_dir.glob("part-*.parquet"))
+    if (parts_dir / _STREAM).exists():
+        return _read_stream(parts_dir / _STREAM).to_pandas()
+    parts = sorted(parts_dir.glob("part-*.parquet"))
     if not parts:
         raise BadInput(f"no recording at {path} (nor parts in {parts_dir})", field="path")
-    if parts[0].suffix == ".parquet":
-        return pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
-    import pyarrow as pa
-
-    return pa.concat_tables([_read_part(p) for p in parts]).to_pandas()
+    return pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
 
 
-def _read_part(path: Path):
-    """One Arrow IPC part as a table (read whole: the file is removed after the merge)."""
+_STREAM = "rows.arrows"
+
+
+def _read_stream(path: Path):
+    """The complete record batches of an Arrow IPC stream as a table (a stream a crash cut
+    short: the batches before the cut)."""
     import pyarrow as pa
     import pyarrow.ipc as ipc
 
+    batches = []
     with pa.OSFile(str(path), "rb") as f:
-        return ipc.open_file(f).read_all()
+        try:
+            reader = ipc.open_stream(f)
+        except pa.ArrowInvalid:
+            raise BadInput(f"{path}: no complete batch of rows in it", field="path") from None
+        while True:
+            try:
+                batches.append(reader.read_next_batch())
+            except (StopIteration, pa.ArrowInvalid, OSError):
+                break
+        return pa.Table.from_batches(batches, schema=reader.schema)

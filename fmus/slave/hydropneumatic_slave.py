@@ -8,6 +8,7 @@ Signs and units: see the physics package (compression positive, SI, absolute pre
 """
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 from pathlib import Path
@@ -65,16 +66,20 @@ class Hydropneumatic(_loader.CircuitAccess, Fmi2Slave):
         self._register_inputs()
         self._register_outputs()
         self._index_ports(_interface)
+        self._generic_set_real = functools.partial(Fmi2Slave.set_real, self)
+        self._generic_get_real = functools.partial(Fmi2Slave.get_real, self)
+        self._generic_get_integer = functools.partial(Fmi2Slave.get_integer, self)
 
     # bulk paths for inputs and outputs (CircuitAccess); anything else: pythonfmu's own
+    # (bound once: the host calls these every step)
     def set_real(self, vrs, values):
-        self._set_inputs_fast(vrs, values, lambda v, x: Fmi2Slave.set_real(self, v, x))
+        self._set_inputs_fast(vrs, values, self._generic_set_real)
 
     def get_real(self, vrs):
-        return self._get_outputs_fast(vrs, "Real", lambda v: Fmi2Slave.get_real(self, v))
+        return self._get_outputs_fast(vrs, "Real", self._generic_get_real)
 
     def get_integer(self, vrs):
-        return self._get_outputs_fast(vrs, "Integer", lambda v: Fmi2Slave.get_integer(self, v))
+        return self._get_outputs_fast(vrs, "Integer", self._generic_get_integer)
 
     def _register_inputs(self):
         for port in _interface.INPUTS:

@@ -109,7 +109,8 @@ class CircuitAccess:
         self._slot_last = {k: (None, None) for k in self._vr_slots}
 
     def _slots(self, vrs, table):
-        """Slot array for value references vrs if all are in table ("in", "Real", "Integer"), else None.
+        """Slot index (a slice or an array) for value references vrs if all are in table ("in",
+        "Real", "Integer"), else None.
         Cached per reference list (a host asks for the same lists every step): the list
         asked for last is checked first (one list comparison), then a cache keyed by
         length and ends (cheaper than hashing the list)."""
@@ -127,7 +128,10 @@ class CircuitAccess:
                 return None
             if len(cache) > 256:  # bounded: a host that asks for ever new lists
                 cache.clear()
-            hit = cache[(n, vrs[0], vrs[-1])] = (list(vrs), np.array([slots[vr] for vr in vrs], dtype=np.intp))
+            idx = [slots[vr] for vr in vrs]
+            # a run of slots in order: a slice (a third of a fancy index's cost to write into)
+            key = slice(idx[0], idx[-1] + 1) if idx == list(range(idx[0], idx[0] + n)) else np.array(idx, dtype=np.intp)
+            hit = cache[(n, vrs[0], vrs[-1])] = (list(vrs), key)
         self._slot_last[table] = hit
         return hit[1]
 
