@@ -129,10 +129,25 @@ def fmu_problem(path: str | os.PathLike, *, need_binary: bool = True) -> str | N
 _DESCRIPTIONS: dict[tuple[str, int, int, bool], Any] = {}
 
 
+# (realpath, mtime_ns, size) -> fmpy's parse: fmu_problem and read_description with and
+# without the binary check all read the same file (four parses of it per run before)
+_PARSED: dict[tuple[str, int, int], Any] = {}
+
+
 def _fmpy_description(path: Path):
     from fmpy import read_model_description
 
-    return read_model_description(str(path), validate=False)
+    try:
+        st = os.stat(path)
+        key = (os.path.realpath(path), st.st_mtime_ns, st.st_size)
+    except OSError:
+        key = None
+    md = _PARSED.get(key) if key is not None else None
+    if md is None:
+        md = read_model_description(str(path), validate=False)
+        if key is not None:
+            _PARSED[key] = md
+    return md
 
 
 def read_description(path: str | os.PathLike, *, need_binary: bool = True):

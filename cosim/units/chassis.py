@@ -46,6 +46,9 @@ class ChassisUnit(UnitBase):
         self.name = name
         if chassis is None:
             from chassis import TrackedChassis
+            from cosim.startup import light_blas_check
+
+            light_blas_check()  # before numba's first load in this process (cosim.startup)
 
             chassis = TrackedChassis(params=params, road=road, track=track)
         self.chassis = chassis

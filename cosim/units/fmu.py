@@ -39,6 +39,7 @@ from cosim.connections import closest
 from cosim.errors import BadInput, FMICallError, FMUError, UnitError
 from cosim.fmi.calls import STATUS, value_call
 from cosim.fmi.description import read_description, read_fmu_variables, variable_infos
+from cosim.startup import light_blas_check
 from cosim.units import fmu_exit as _fmu_exit
 from cosim.units.base import UnitBase, Value, VariableInfo
 
@@ -254,6 +255,7 @@ class FMUUnit(UnitBase):
             raise UnitError(f"{self.name}: setup called twice (one run per unit)", unit=self.name)
         unzip = _extract(self.path)
         md = self.md
+        light_blas_check()  # a Python FMU's numba kernels load in this process (cosim.startup)
         self._t = float(start_time)
         try:
             if self.fmi3:
