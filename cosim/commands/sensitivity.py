@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from cosim.commands.options import load_runner, parse_overrides
+from cosim.commands.options import load_runner, parse_sets
 from cosim.errors import BadInput
 
 __all__ = ["register", "run"]
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(f"--workers {args.workers}: need at least 1")
     runner = load_runner(args.runner)
     spec = load_spec(args.study)
-    extra = parse_overrides(args.overrides)
+    extra = parse_sets(args.overrides)
     if extra:
         owned = {p for par in spec.parameters.values() for p in par.set_paths()}
         clash = sorted(set(extra) & owned)

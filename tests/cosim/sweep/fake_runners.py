@@ -9,7 +9,8 @@ import os
 import time
 from pathlib import Path
 
-__all__ = ["base_scenario", "always_die_on_3mm_runner", "analytic_ef", "echo_runner", "fail_on_3mm_runner", "die_once_runner", "stamp_runner"]
+__all__ = ["base_scenario", "always_die_on_3mm_runner", "analytic_ef", "echo_runner", "fail_on_3mm_runner",
+           "die_once_runner", "slow_runner", "stamp_runner"]
 
 
 def analytic_ef(d: float, length: float) -> float:
@@ -28,7 +29,7 @@ def echo_runner(data: dict, out_dir: Path) -> dict:
     ef = analytic_ef(p["pipe_diameter"], p["pipe_length"])
     return {"EF": ef, "CF_BA": ef / 4, "CF_BD": 1.5, "CF_AA": 2.0, "CF_PA": 1.25,
             "peak_bounce_acc": 3.0 * p["pipe_diameter"], "breakdowns": [{"cylinder": 4, "t": 12.21, "stop": 1}],
-            "simulated_time_s": data["master"]["end_time"], "status": "ok", "pid": os.getpid()}
+            "simulated_time_s": data["master"]["end_time_s"], "status": "ok", "pid": os.getpid()}
 
 
 def fail_on_3mm_runner(data: dict, out_dir: Path) -> dict:
@@ -47,6 +48,12 @@ def stamp_runner(data: dict, out_dir: Path) -> dict:
     return s
 
 
+def slow_runner(data: dict, out_dir: Path) -> dict:
+    """echo_runner after 0.2 s per mm of pipe diameter (cases finish one after another)."""
+    time.sleep(200.0 * _params(data)["pipe_diameter"])
+    return echo_runner(data, out_dir)
+
+
 def die_once_runner(data: dict, out_dir: Path) -> dict:
     """Kills its own worker process the first time (marker file absent), then succeeds."""
     marker = Path(data["marker"])
@@ -56,14 +63,16 @@ def die_once_runner(data: dict, out_dir: Path) -> dict:
     return echo_runner(data, out_dir)
 
 
+# A real scenario (test_fake_base_is_a_valid_scenario validates it against the schema), so
+# the paths the sweep tests address are the ones a user's sweep file would.
 _BASE = {
     "units": {
-        "hydraulics": {"fmu": "build/hydropneumatic.fmu",
+        "hydraulics": {"type": "fmu", "path": "builtin",
                        "parameters": {"pipe_diameter": 0.0075, "pipe_length": 0.5, "gas_chamber_length": 0.085}},
-        "chassis": {"track": "band"},
+        "chassis": {"type": "pybullet", "track": "band"},
     },
-    "road": {"kind": "trapezoid"},
-    "master": {"end_time": 20.0, "macro_step": 0.001},
+    "road": {"type": "trapezoid"},
+    "master": {"end_time_s": 20.0, "macro_step_s": 0.001},
 }
 
 
