@@ -260,6 +260,94 @@ def _loop_summary(runs: list[dict]) -> dict:
     return med
 
 
+_DASK = str(Path(sys.executable).with_name("dask"))
+
+
+def _wait_for(cond, timeout_s: float, what: str) -> None:
+    t0 = time.perf_counter()
+    while not cond():
+        if time.perf_counter() - t0 > timeout_s:
+            raise RuntimeError(f"timed out waiting for {what}")
+        time.sleep(0.2)
+
+
+def sweep_worker(args: argparse.Namespace, code: Path) -> dict:
+    """A real `dask scheduler` + `dask worker --nworkers 2 --nthreads 1` and a `cosim sweep
+    --scheduler` of --sweep-cases trapezoid cases of --sweep-end-time s: per case on its
+    worker (case.json): the runner's wall time, the master's run (summary wall_time_s) and
+    loop; overhead = case wall - master run, for each worker's first case and the later ones."""
+    import signal
+
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        env = _env(code)
+        logs = [open(d / f"{n}.log", "w") for n in ("scheduler", "worker")]
+        sched_file = d / "scheduler.json"
+        procs = [subprocess.Popen([_DASK, "scheduler", "--scheduler-file", str(sched_file), "--port", "0",
+                                   "--no-dashboard"], cwd=d, env=env, stdout=logs[0], stderr=logs[0],
+                                  start_new_session=True)]
+        try:
+            _wait_for(lambda: sched_file.exists() and sched_file.stat().st_size > 0, 120, "the dask scheduler")
+            address = json.loads(sched_file.read_text())["address"]
+            procs.append(subprocess.Popen([_DASK, "worker", address, "--nworkers", "2", "--nthreads", "1",
+                                           "--no-dashboard", "--memory-limit", "0"], cwd=d, env=env,
+                                          stdout=logs[1], stderr=logs[1], start_new_session=True))
+            from dask.distributed import Client
+
+            with Client(address, timeout=120) as c:
+                c.wait_for_workers(2, timeout=180)
+            diameters = [0.003 + 0.0005 * k for k in range(args.sweep_cases)]
+            sweep = d / "sweep.yaml"
+            sweep.write_text(yaml_dump({"scenarios": {"trapezoid": str(args.scenario)},
+                                        "set": {"master.end_time_s": args.sweep_end_time},
+                                        "grid": {"units.hydraulics.parameters.pipe_diameter": diameters}}))
+            out = d / "out"
+            t0 = time.perf_counter()
+            res = subprocess.run([_COSIM, "sweep", str(sweep), "--scheduler", address, "--out", str(out),
+                                  "--no-progress", *args.sweep_args], capture_output=True, text=True, cwd=code, env=env)
+            wall = time.perf_counter() - t0
+            if res.returncode != 0:
+                raise RuntimeError(f"cosim sweep failed ({res.returncode}): {res.stderr[-2000:]}")
+        finally:
+            for pr in reversed(procs):
+                try:
+                    os.killpg(pr.pid, signal.SIGTERM)
+                    pr.wait(timeout=30)
+                except (ProcessLookupError, subprocess.TimeoutExpired):
+                    os.killpg(pr.pid, signal.SIGKILL)
+            for f in logs:
+                f.close()
+        import csv
+
+        rows = list(csv.DictReader((out / "sweep.csv").open()))  # completion order = order on each worker
+        cases, seen = [], set()
+        for r in rows:
+            rec = json.loads((out / "cases" / r["case"] / "case.json").read_text())
+            summ = rec["summary"] or {}
+            pid = rec["worker_pid"]
+            cases.append({"case": r["case"], "worker_pid": pid, "first_on_worker": pid not in seen,
+                          "case_wall_s": rec["wall_time_s"], "case_cpu_s": rec.get("cpu_time_s"),
+                          "master_wall_s": summ.get("wall_time_s"), "loop_s": summ.get("loop_time_s"),
+                          "overhead_s": rec["wall_time_s"] - summ.get("wall_time_s", float("nan"))})
+            seen.add(pid)
+        later = [c for c in cases if not c["first_on_worker"]]
+        first = [c for c in cases if c["first_on_worker"]]
+        med = (lambda xs: statistics.median(xs) if xs else None)
+        return {"sweep_wall_s": wall, "cases": len(cases), "workers": len(seen),
+                "first_case_overhead_s_median": med([c["overhead_s"] for c in first]),
+                "later_case_overhead_s_median": med([c["overhead_s"] for c in later]),
+                "later_case_overhead_s_max": max((c["overhead_s"] for c in later), default=None),
+                "later_case_wall_s_median": med([c["case_wall_s"] for c in later]),
+                "later_case_master_wall_s_median": med([c["master_wall_s"] for c in later]),
+                "per_case": cases}
+
+
+def yaml_dump(data: dict) -> str:
+    import yaml
+
+    return yaml.safe_dump(data, sort_keys=False)
+
+
 def _plots(args: argparse.Namespace) -> float:
     sys.path.insert(0, str(ROOT))
     from cosim.plots import plot_run
@@ -289,7 +377,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--tracks", default="band,chain")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--skip", default="", help="comma list of e2e, first, loop, plots")
+    ap.add_argument("--skip", default="", help="comma list of e2e, first, loop, sweep, plots")
+    ap.add_argument("--sweep-cases", type=int, default=8, help="cases of the sweep-worker measurement")
+    ap.add_argument("--sweep-end-time", type=float, default=1.5, help="simulated time of each sweep case (s)")
+    ap.add_argument("--sweep-arg", action="append", default=[], dest="sweep_args", metavar="ARG",
+                    help="extra argument to `cosim sweep` (repeatable)")
     ap.add_argument("--baseline", type=Path, default=None, help="another checkout, measured alternately")
     ap.add_argument("--clock", choices=["wall", "cpu"], default="wall",
                     help="loop_vs_units timed in wall time or in the process's CPU time (steadier on a loaded machine)")
@@ -321,6 +413,9 @@ def main(argv: list[str] | None = None) -> int:
         for t in tracks:
             for k, r in zip(names, loop_vs_units(args, codes, t)):
                 out[k].setdefault("loop_vs_units", {})[t] = r
+    if "sweep" not in skip:
+        for k, code in zip(names, codes):
+            out[k]["sweep_worker"] = sweep_worker(args, code)
     if "plots" not in skip:
         out["this"]["plots_s"] = _plots(args)
     meta["load_average_1min_end"] = os.getloadavg()[0]

@@ -69,7 +69,8 @@ _SUSPENSION_PORT_SIGN = -1.0
 class RunSummary:
     """What one run gives: the paper's metrics, breakdowns, timing, status.
 
-    EF and CF_* are dimensionless; peak_bounce_acc in m/s2; times in s;
+    EF and CF_* are dimensionless; peak_bounce_acc in m/s2; times in s (wall_time_s: the
+    master's run, units' setup to observers' finish; loop_time_s: its macro-step loop);
     real_time_factor = simulated_time_s / wall_time_s (> 1 is faster than real time).
     """
 
@@ -87,6 +88,7 @@ class RunSummary:
     breakdown_episodes: list[dict[str, Any]] = field(default_factory=list)
     simulated_time_s: float = 0.0
     wall_time_s: float = 0.0
+    loop_time_s: float = 0.0
     real_time_factor: float = math.nan
     track: str = ""
     master: dict[str, Any] = field(default_factory=dict)
@@ -400,6 +402,7 @@ def run_scenario(
         breakdown_episodes=breakdown_episodes(breaks.events if breaks else []),
         simulated_time_s=sim,
         wall_time_s=result.wall_time_s,
+        loop_time_s=result.loop_time_s,
         real_time_factor=sim / result.wall_time_s if result.wall_time_s > 0 else math.nan,
         track=getattr(chassis_spec, "track", ""),
         master={**m.model_dump(mode="json"), "algorithm_state": result.algorithm, "substeps": dict(asm.substeps)},

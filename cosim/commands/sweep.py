@@ -3,7 +3,8 @@
 Expands the sweep file (cosim.sweep.spec), validates every case as a scenario, runs
 the cases on dask.distributed (a LocalCluster of one process per core by default, or
 the existing cluster at --scheduler) and writes DIR/sweep.csv (a row per case as it
-finishes), DIR/cases/<case>/ and DIR/plots/. Exit 0 when every case is ok, 1 when
+finishes), DIR/cases/<case>/ (time series and summary; each case's plots with
+--case-plots) and DIR/plots/. Exit 0 when every case is ok, 1 when
 some failed (their rows say why), 2 for a bad sweep file or arguments.
 """
 from __future__ import annotations
@@ -19,6 +20,7 @@ from cosim.errors import BadInput
 __all__ = ["register", "run"]
 
 DEFAULT_RUNNER = "cosim.sweep.runner:run_scenario_case"
+PLOTTING_RUNNER = "cosim.sweep.runner:run_scenario_case_with_plots"
 
 
 def register(subparsers: Any) -> None:
@@ -36,6 +38,9 @@ def register(subparsers: Any) -> None:
                    help="set a dotted scenario path for every case (YAML value), e.g. master.end_time_s=5; repeatable")
     p.add_argument("--runner", default=DEFAULT_RUNNER, metavar="MODULE:FUNCTION",
                    help="case runner (data, out_dir) -> summary dict; default: the co-simulation")
+    p.add_argument("--case-plots", action="store_true",
+                   help="also write each case's PNG plots into its folder (about 2 s a case; off: the sweep's own "
+                        "plots and every case's time series are written either way)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -51,8 +56,10 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(f"--workers {args.workers}: need at least 1")
     if args.scheduler and args.workers is not None:
         print("cosim sweep: --workers ignored with --scheduler (the cluster is used as it is)", file=sys.stderr)
-    runner = load_runner(args.runner)
     default = args.runner == DEFAULT_RUNNER
+    if args.case_plots and not default:
+        raise BadInput("--case-plots: only with the default runner (a --runner writes what it writes)")
+    runner = load_runner(PLOTTING_RUNNER if args.case_plots else args.runner)
     where = str(args.sweep)
     spec = load_sweep(args.sweep)
     extra = parse_sets(args.overrides)

@@ -20,20 +20,27 @@ from typing import Any
 from cosim.errors import Problem, ScenarioError
 from cosim.sweep.expand import Case
 
-__all__ = ["run_scenario_case", "prepare_cases", "scenario_known_keys"]
+__all__ = ["run_scenario_case", "run_scenario_case_with_plots", "prepare_cases", "scenario_known_keys"]
 
 
-def run_scenario_case(data: dict[str, Any], out_dir: Path) -> dict[str, Any]:
+def run_scenario_case(data: dict[str, Any], out_dir: Path, *, plots: bool = False) -> dict[str, Any]:
     """Run one case's scenario; return its summary as a dict.
 
     data: a scenario as plain data (paths absolute); out_dir: where the run writes its
-    time series, summary.json and plots.
+    time series and summary.json; plots: also its PNG plots (off by default: 2 s a case,
+    more than a 1.5 s case's own run, for figures a sweep reads from sweep.csv instead;
+    ``cosim sweep --case-plots`` turns them on).
     """
     from cosim.run import run_scenario
     from cosim.scenario import scenario_from_dict
 
-    summary = run_scenario(scenario_from_dict(data), Path(out_dir))
+    summary = run_scenario(scenario_from_dict(data), Path(out_dir), plots=plots)
     return summary.as_dict() if hasattr(summary, "as_dict") else dict(summary)
+
+
+def run_scenario_case_with_plots(data: dict[str, Any], out_dir: Path) -> dict[str, Any]:
+    """:func:`run_scenario_case` writing each case's PNG plots too (``cosim sweep --case-plots``)."""
+    return run_scenario_case(data, out_dir, plots=True)
 
 
 def prepare_cases(cases: Iterable[Case], *, where: str) -> list[Case]:
