@@ -138,8 +138,13 @@ class Core:
             needed = {n: set(read.get(n, ())) for n in self.unit_names}
             for c in system.connections:
                 needed[c.source_unit].add(c.source_var)
+        # Real outputs first, then Integer, then Boolean (each in the unit's order): an FMU
+        # reads each type in one call and hands the values on without reordering them
+        rank = {"Real": 0, "Integer": 1, "Boolean": 2}
         self._out_names = [
-            [n for n, v in vars_[u.name].items() if v.causality == "output" and (needed is None or n in needed[u.name])]
+            sorted((n for n, v in vars_[u.name].items()
+                    if v.causality == "output" and (needed is None or n in needed[u.name])),
+                   key=lambda n, vs=vars_[u.name]: rank.get(vs[n].type, 3))
             for u in self.units
         ]
         out_index = [{n: i for i, n in enumerate(names)} for names in self._out_names]

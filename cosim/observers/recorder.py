@@ -213,15 +213,16 @@ class Recorder(_Columns, Observer):
         import pyarrow.ipc as ipc
 
         n = len(chunk)
+        cols = np.ascontiguousarray(chunk.T)  # one pass; each column is then a contiguous row
         arrays = []
         for j, typ in enumerate(self._types):
-            col = chunk[:, j]
+            col = cols[j]
             if typ == "Boolean":
                 buf, pt = np.packbits(col != 0, bitorder="little"), pa.bool_()
             elif typ == "Integer":
                 buf, pt = col.astype(np.int64), pa.int64()
             else:
-                buf, pt = np.ascontiguousarray(col, dtype=np.float64), pa.float64()
+                buf, pt = col, pa.float64()
             arrays.append(pa.Array.from_buffers(pt, n, [None, pa.py_buffer(buf)]))
         table = pa.Table.from_arrays(arrays, names=self.columns)
         if self._stream is None:

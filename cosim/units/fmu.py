@@ -426,6 +426,17 @@ class FMUUnit(UnitBase):
         for k, p in enumerate(order):
             perm[p] = k
         pick = operator.itemgetter(*perm)
+        if perm == list(range(len(perm))):  # names already grouped by type (the master asks so)
+            def get_grouped() -> list[Value]:
+                vals: list[Value] = []
+                for fname, fn, vr_arr, n, val_arr, _, nvals, read in calls:
+                    st = fn(c, vr_arr, n, val_arr, n) if nvals else fn(c, vr_arr, n, val_arr)
+                    if st:
+                        check(fname, st)
+                    vals += read()
+                return vals
+
+            return get_grouped
 
         def get_mixed() -> list[Value]:
             vals: list[Value] = []
