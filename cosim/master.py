@@ -287,6 +287,7 @@ class Master:
         core: Core | None = None
         blocks: _Blocks | None = None
         frozen = False
+        row_ob = None  # a single-row observer that raised on the row last captured
         units = self.system.units
         started: list[Any] = []
         try:
@@ -368,7 +369,9 @@ class Master:
                 if observers:
                     row = core.row(t1)
                     for ob in observers:
+                        row_ob = ob
                         ob.observe(n + 1, t1, row)
+                    row_ob = None
             n = n_total
             blocks.deliver()
             loop1, cpu1 = _time.perf_counter(), _time.process_time()
@@ -387,8 +390,14 @@ class Master:
         if blocks is not None and status != "completed":
             # the rows captured before the failure still reach the block observers; a
             # divergence among them is the earlier, and so the reported, cause
+            # that row goes to the block observers listed before the single-row one that raised
+            # on it, as if they had all taken single rows
+            late = set()
+            if row_ob is not None:
+                at = self.observers.index(row_ob)
+                late = {id(b) for b in blocks.observers if self.observers.index(b) > at}
             try:
-                blocks.deliver()
+                blocks.deliver(without_last=late)
             except _Tripped as exc:
                 status, message, error, n = "stopped", str(exc.error), exc.error, min(n, exc.steps)
             except Exception:  # noqa: BLE001 - the first error is the one to report
@@ -444,7 +453,9 @@ class _Blocks:
         self.core, self.observers = core, observers
         self.delivered = 0  # rows handed on so far (row 0 is t0)
 
-    def deliver(self) -> None:
+    def deliver(self, without_last: set[int] = frozenset()) -> None:
+        """Hand on the rows captured since the last call; without_last: ids of observers that
+        get them without the last row."""
         if not self.observers:
             return
         rows = self.core.take_block()
@@ -454,6 +465,10 @@ class _Blocks:
         self.delivered += len(rows)
         for j, ob in enumerate(self.observers):
             try:
+                if id(ob) in without_last:
+                    if len(rows) > 1:
+                        ob.observe_block(rows[:-1])
+                    continue
                 ob.observe_block(rows)
             except UnitError as exc:
                 k = _row_at(rows, exc.time)

@@ -59,6 +59,14 @@ def test_bulk_reader_and_writer_equal_get_and_set_value(make_chassis, integrator
     with pytest.raises(ValueError, match="cylinder\\[2\\].force"):
         write([1.0] * 5 + [float("inf"), 1.0])
     assert ch.get_value("cylinder[2].force") == forces[-2] + 50.0 * (299 % 7)
+    if integrator == "numba":  # names in the order of the outputs array: read as one slice
+        from chassis.band_dynamics import OUT
+
+        run = list(OUT[2:12])
+        assert ch.output_reader(run)() == pytest.approx([ch.get_value(n) for n in run], nan_ok=True)
+    write_in_order = ch.input_writer(ARCH_INPUTS)  # inputs in slot order: written as one slice
+    write_in_order([float(k) for k in range(len(ARCH_INPUTS))])
+    assert [ch.get_value(n) for n in ARCH_INPUTS] == [float(k) for k in range(len(ARCH_INPUTS))]
     with pytest.raises(KeyError, match="hull.zz"):
         ch.output_reader(["hull.zz"])
     with pytest.raises(KeyError, match="inputs are"):

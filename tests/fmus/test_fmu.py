@@ -120,10 +120,18 @@ def test_bulk_reads_equal_the_plain_physics_outputs(instance):
     assert got == [float(ref[p.index]) for p in reals]
     assert inst.fmu.getInteger([inst.vr[p.name] for p in ints]) == [int(ref[p.index]) for p in ints]
     assert any(v != 0 for v in got)
+    run = sorted((p for p in reals if p.index < 6), key=lambda p: p.index)  # a run of slots: read as a slice
+    assert [p.index for p in run] == list(range(len(run))) and len(run) > 1
+    assert inst.fmu.getReal([inst.vr[p.name] for p in run]) == [float(ref[p.index]) for p in run]
     mixed = inst.fmu.getReal([inst.vr[p.name] for p in reals] + [inst.vr["pipe_diameter"]])
     assert mixed[:-1] == got and mixed[-1] == CircuitParameters().pipe_diameter
     real_in = [p.name for p in INPUTS if p.kind == "Real"]
     assert inst.real(*real_in[::-1]) == [float(c.inputs[p.index]) for p in INPUTS if p.kind == "Real"][::-1]
+    # written out of slot order (the slave's indexed path) and in slot order (its slice path)
+    for order in (CYL_X[::-1], CYL_X):
+        vals = [0.001 * (k + 1) + (0.5 if order[0] == CYL_X[0] else 0.0) for k in range(6)]
+        inst.set(**dict(zip(order, vals)))
+        assert inst.real(*order) == vals
 
 
 def test_get_set_fmu_state_replays_bit_identically(instance):

@@ -1,0 +1,66 @@
+"""Start-up cuts: numba's BLAS check without scipy.linalg, one parse of a model description."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+_PROBE = r"""
+import json, sys
+from cosim.startup import light_blas_check
+ok = light_blas_check()
+import numba.np.arraymath as am
+import numba.np.linalg as nl
+before = "scipy.linalg" in sys.modules
+nl.ensure_blas()  # what numba's np.dot support checks
+import scipy.linalg
+import scipy.linalg.cython_blas as cb
+print(json.dumps({"registered": ok, "have_blas": am._HAVE_BLAS, "scipy_linalg_before": before,
+                  "same_module": cb is sys.modules["scipy.linalg.cython_blas"],
+                  "lu": scipy.linalg.lu_factor([[2.0, 1.0], [1.0, 3.0]])[0].tolist()}))
+"""
+
+
+def test_numba_finds_blas_without_scipy_linalg_and_scipy_still_imports_after():
+    """In a fresh process: numba's BLAS check passes (np.dot support kept) while scipy.linalg
+    stays unimported; importing scipy.linalg afterwards works and shares the registered module
+    (its LU factorisation of a 2x2 matrix equals the hand result)."""
+    res = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    got = json.loads(res.stdout.strip().splitlines()[-1])
+    assert got["registered"] and got["have_blas"] and not got["scipy_linalg_before"] and got["same_module"]
+    assert got["lu"] == [[2.0, 1.0], [0.5, 2.5]]
+
+
+def test_light_blas_check_leaves_a_process_that_already_loaded_numba_alone():
+    res = subprocess.run([sys.executable, "-c", "import numba.np.arraymath; from cosim.startup import light_blas_check;"
+                          " print(light_blas_check())"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert res.returncode == 0 and res.stdout.strip().splitlines()[-1] == "True"  # numba imported it the usual way
+
+
+def test_a_model_description_is_parsed_once_per_file_version(tmp_path, monkeypatch):
+    """The scenario check, the binary check and the unit all ask for the description: fmpy parses
+    the file once; the file touched (a new version: mtime) is parsed again."""
+    import os
+    import shutil
+
+    import fmpy
+
+    from cosim.fmi import description
+    from cosim.units.fmu_spec import builtin_fmu_path
+
+    path = Path(shutil.copy(builtin_fmu_path(), tmp_path / "h.fmu"))
+    calls = []
+    real = fmpy.read_model_description
+    monkeypatch.setattr(fmpy, "read_model_description", lambda *a, **k: calls.append(a) or real(*a, **k))
+    description.read_description(path, need_binary=False)
+    description.read_description(path, need_binary=True)
+    assert description.fmu_problem(path) is None
+    assert len(calls) == 1
+    st = path.stat()
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+    description.read_description(path)
+    assert len(calls) == 2
