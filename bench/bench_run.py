@@ -10,9 +10,15 @@ and end beside them). Measurements:
    own summary (master wall time and its real-time factor). ``plots_s``: the five PNGs of
    one band run, timed apart.
 2. ``first_macro_step``: a new `cosim run` of a single macro step (end_time = one macro
-   step): the time from starting the process to the first macro step, plus one step and
-   writing its tiny outputs. ``startup_phases``: one fresh process timing its own
-   imports, scenario load, unit building and the units' setup/initialise.
+   step): ``to_first_step_s``, the time from the process's start (the kernel's record,
+   /proc) to its first macro step, and ``cpu_to_first_step_s``, the process's CPU time by
+   then (what the machine's load does not inflate); ``process_wall_s`` the whole process
+   (one step, its tiny outputs, exit). ``env_as_is``: this environment (the sandbox sets
+   PYTHONDONTWRITEBYTECODE=1, so every process compiles the project's sources anew);
+   ``bytecode_cache``: with Python's bytecode cache on, as on a user's machine (caches
+   under ~/.cache/hydrocosim/pycache, filled by one unmeasured run). ``startup_phases``:
+   one fresh process timing its own imports, scenario load, unit building and the FMU's
+   setup/initialise.
 3. ``loop_vs_units`` (per track, in a fresh process): the scenario run through
    cosim.run.run_scenario with the units' steppers timed: ``chassis_step_s`` (the
    chassis' do_step), ``fmu_do_step_s`` (fmi2DoStep through the FMI boundary) and
@@ -29,7 +35,14 @@ venv (e.g. the commit before a change: ``git archive C | tar -x -C DIR``), alter
 with this one run by run so both see the same machine load; the output then has
 ``this``, ``baseline`` and ``ratio`` (this / baseline of each median). Other options:
 --scenario (default scenarios/trapezoid.yaml), --end-time (default: the scenario's),
---set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,plots.
+--set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,sweep,plots.
+
+4. ``sweep_worker``: a real `dask scheduler` and `dask worker --nworkers 2 --nthreads 1`
+   (new processes of the measured code), then `cosim sweep --scheduler` of --sweep-cases
+   trapezoid cases of --sweep-end-time s (the pipe diameter swept): per case, from its
+   case.json, the runner's wall time on its worker, the master's run (summary
+   wall_time_s) and loop; ``overhead_s`` = case wall - master run, reported for each
+   worker's first case and the later ones (the measure of issue 11: <= 0.5 s).
 
 Usage: .venv/bin/python bench/bench_run.py [--tracks band,chain] [--repeat 3] [--baseline DIR]
 """
@@ -126,7 +139,51 @@ def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[
     return out
 
 
+_FIRST_STEP_PROBE = r"""
+import json, os, sys, time
+def since_start():  # s since this process started (the kernel's start time, 10 ms ticks)
+    with open("/proc/self/stat") as f:
+        ticks = int(f.read().rpartition(")")[2].split()[19])
+    with open("/proc/uptime") as f:
+        return float(f.read().split()[0]) - ticks / os.sysconf("SC_CLK_TCK")
+import cosim.core as C
+first = {}
+start = C.Core.start
+def timed_start(self, *a, **k):  # the initial exchange: the last thing before the first macro step
+    r = start(self, *a, **k)
+    first.setdefault("wall", since_start()); first.setdefault("cpu", time.process_time())
+    return r
+C.Core.start = timed_start
+from cosim.cli import main
+rc = main(sys.argv[1:])
+print(json.dumps({"rc": rc, "to_first_step_s": first.get("wall"), "cpu_to_first_step_s": first.get("cpu")}))
+"""
+
+
+def _bytecode_env(code: Path) -> dict:
+    """_env with Python's bytecode cache on (PYTHONDONTWRITEBYTECODE unset, caches under the
+    user cache), as on a user's machine; this sandbox sets PYTHONDONTWRITEBYTECODE=1."""
+    env = _env(code)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env["PYTHONPYCACHEPREFIX"] = str(Path.home() / ".cache" / "hydrocosim" / "pycache")
+    return env
+
+
+def _first_step_once(code: Path, scenario: Path, sets: list[str], env: dict) -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        res = subprocess.run([sys.executable, "-c", _FIRST_STEP_PROBE, "run", str(scenario), "--out", str(Path(d) / "r"),
+                              "--no-plots", "--no-progress", *sets], capture_output=True, text=True, cwd=code, env=env)
+        wall = time.perf_counter() - t0
+    if res.returncode != 0:
+        raise RuntimeError(f"first-step probe failed: {res.stderr[-2000:]}")
+    return json.loads(res.stdout.strip().splitlines()[-1]) | {"process_wall_s": wall}
+
+
 def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
+    """A new `cosim run` of one macro step: the time from the process's start to its first
+    macro step (wall and the process's CPU), and the whole process (plus writing its tiny
+    outputs and exiting); as this environment is and with the bytecode cache on."""
     from cosim.scenario import load_scenario
 
     h = load_scenario(args.scenario).master.macro_step_s
@@ -134,12 +191,23 @@ def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
         if kv.startswith("master.macro_step_s="):
             h = float(kv.split("=", 1)[1])
     sets = _sets(args, {"master.end_time_s": repr(h)})
-    out = []
-    for k, walls in enumerate(_alternate(codes, args.repeat, lambda code: _cosim_run(code, args.scenario, sets)[0])):
+    variants = {"env_as_is": _env}
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        variants["bytecode_cache"] = _bytecode_env
+        for code in codes:  # fill the bytecode cache once, unmeasured
+            _first_step_once(code, args.scenario, sets, _bytecode_env(code))
+    out = [{} for _ in codes]
+    for name, make_env in variants.items():
+        runs = _alternate(codes, args.repeat, lambda code: _first_step_once(code, args.scenario, sets, make_env(code)))
+        for k, rs in enumerate(runs):
+            out[k][name] = {key + "_median": statistics.median(r[key] for r in rs)
+                            for key in ("to_first_step_s", "cpu_to_first_step_s", "process_wall_s")}
+            out[k][name]["to_first_step_s_runs"] = [r["to_first_step_s"] for r in rs]
+    for k, code in enumerate(codes):
         res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(args.scenario)], capture_output=True, text=True,
-                             cwd=codes[k], env=_env(codes[k]))
-        phases = json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0 else {"error": res.stderr[-1000:]}
-        out.append({"wall_s_median": statistics.median(walls), "wall_s_runs": walls, "startup_phases": phases})
+                             cwd=code, env=_env(code))
+        out[k]["startup_phases"] = (json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0
+                                    else {"error": res.stderr[-1000:]})
     return out
 
 

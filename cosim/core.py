@@ -329,12 +329,14 @@ class Core:
         for u in range(self.n_units):
             if self._ev_names[u]:
                 parts.append(f"*EV[{u}]")
-        width = len(self.columns()) - (2 * len(self.ports) if defer else 0)
+        ncol = len(self.columns())
+        width = ncol - (2 * len(self.ports) if defer else 0)
         if self.ports and not defer:
             ns.update(S=self._port_step, Q=self._port_total)
             parts += [f"{x}[{k}]" for k in range(len(self.ports)) for x in ("S", "Q")]
         rows: list[bytes] = []
-        self._cap = {"rows": rows, "width": width, "prev": None}
+        self._cap = {"rows": rows, "width": width, "ncol": ncol, "prev": None,
+                     "port_columns": self._port_columns() if defer else []}
         ns.update(A=rows.append, P=struct.Struct(f"<{width}d").pack)
         src = f"def capture(t):\n    A(P({', '.join(parts)}))"
         exec(compile(src, "<cosim.core capture>", "exec"), ns)  # noqa: S102 - generated from our own tables
@@ -347,10 +349,9 @@ class Core:
         if cap is None or not cap["rows"]:
             return None
         rows = cap["rows"]
-        k, width = len(rows), cap["width"]
+        k, width, ncol = len(rows), cap["width"], cap["ncol"]
         packed = np.frombuffer(b"".join(rows), dtype=np.float64).reshape(k, width)
         rows.clear()
-        ncol = len(self.columns())
         if width == ncol:
             arr = packed  # read-only already: a view of the bytes
         else:
@@ -374,7 +375,7 @@ class Core:
         cap = self._cap
         h = self._h
         prev = cap["prev"]
-        for k, ((cv, cf, cfu, cvu), w) in enumerate(zip(self._port_columns(), self._wiring)):
+        for k, ((cv, cf, cfu, cvu), w) in enumerate(zip(cap["port_columns"], self._wiring)):
             gf, of, gv, ov, sign = w.force_gain, w.force_offset, w.velocity_gain, w.velocity_offset, w.sign
             v_new = arr[:, cv]
             f_new = gf * arr[:, cf] + of
