@@ -425,29 +425,20 @@ class FMUUnit(UnitBase):
         perm = [0] * len(order)
         for k, p in enumerate(order):
             perm[p] = k
-        pick = operator.itemgetter(*perm)
-        if perm == list(range(len(perm))):  # names already grouped by type (the master asks so)
-            def get_grouped() -> list[Value]:
-                vals: list[Value] = []
-                for fname, fn, vr_arr, n, val_arr, _, nvals, read in calls:
-                    st = fn(c, vr_arr, n, val_arr, n) if nvals else fn(c, vr_arr, n, val_arr)
-                    if st:
-                        check(fname, st)
-                    vals += read()
-                return vals
 
-            return get_grouped
-
-        def get_mixed() -> list[Value]:
+        def get_grouped() -> list[Value]:
             vals: list[Value] = []
             for fname, fn, vr_arr, n, val_arr, _, nvals, read in calls:
                 st = fn(c, vr_arr, n, val_arr, n) if nvals else fn(c, vr_arr, n, val_arr)
                 if st:
                     check(fname, st)
                 vals += read()
-            return list(pick(vals))
+            return vals
 
-        return get_mixed
+        if perm == list(range(len(perm))):  # names already grouped by type (the master asks so)
+            return get_grouped
+        pick = operator.itemgetter(*perm)
+        return lambda: list(pick(get_grouped()))
 
     def make_setter(self, names: Sequence[str]):
         names = list(names)

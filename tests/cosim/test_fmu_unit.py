@@ -221,3 +221,24 @@ def test_feedthrough_auto_picks_the_spring_and_restores_second_order(sample_fmus
     e_named, _ = run(sample_fmus, 2e-3, extrapolation="linear", feedthrough=["spring", "mass"])
     assert 1.8 <= math.log2(e_auto[0] / e_auto[1]) <= 2.2
     assert e_auto[0] == pytest.approx(e_named, rel=1e-9)
+
+
+def test_mixed_type_reads_in_any_order_equal_one_name_reads(sample_fmus):
+    """A getter over Real, Integer and Boolean names interleaved (reordered after one call per
+    type) and over the same names grouped by type (handed on as read) give what reading each
+    name alone gives, in the order asked."""
+    u = FMUUnit(sample_fmus["spring"], name="s_mixed", parameters={"stiffness": K, "stop_limit": 0.01})
+    u.setup(0.0)
+    u.set({"velocity": 0.3})
+    u.initialize()
+    try:
+        for k in range(5):
+            u.step(k * 1e-2, 1e-2)
+        interleaved = ["end_stop", "force", "enabled", "extension"]
+        grouped = ["force", "extension", "end_stop", "enabled"]
+        alone = {n: u.make_getter([n])()[0] for n in interleaved}
+        assert alone["end_stop"] in (-1, 1) and alone["force"] != 0.0 and alone["enabled"] is True
+        assert u.make_getter(interleaved)() == [alone[n] for n in interleaved]
+        assert u.make_getter(grouped)() == [alone[n] for n in grouped]
+    finally:
+        u.terminate()
