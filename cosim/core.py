@@ -371,33 +371,36 @@ class Core:
 
     def _block_ports(self, arr: "np.ndarray", c: int) -> None:
         """The port columns of a block from its own columns: _update_ports' arithmetic, elementwise
-        and in the same order (running totals accumulated sequentially), so the same bits."""
+        (all ports at once) and in the same order (running totals accumulated sequentially down
+        the rows), so the same bits."""
         cap = self._cap
         h = self._h
         prev = cap["prev"]
-        for k, ((cv, cf, cfu, cvu), w) in enumerate(zip(cap["port_columns"], self._wiring)):
-            gf, of, gv, ov, sign = w.force_gain, w.force_offset, w.velocity_gain, w.velocity_offset, w.sign
-            v_new = arr[:, cv]
-            f_new = gf * arr[:, cf] + of
-            if prev is None:  # the first row (t0): nothing stepped yet
-                v_old = np.concatenate(([np.nan], v_new[:-1]))
-                f_old = np.concatenate(([np.nan], f_new[:-1]))
-            else:
-                v_old = np.concatenate(([prev[cv]], v_new[:-1]))
-                f_old = np.concatenate(([gf * prev[cf] + of], f_new[:-1]))
-            f_used = arr[:, cfu]
-            v_used = (arr[:, cvu] - ov) / gv
-            with np.errstate(all="ignore"):  # a diverging run: inf and NaN as the per-step floats give them
-                r = sign * h * (f_used * 0.5 * (v_old + v_new) - v_used * 0.5 * (f_old + f_new))
-            if prev is None:
-                r[0] = 0.0
-            total = np.cumsum(np.concatenate(([self._port_total[k]], r)))[1:]
-            if prev is None:
-                total[0] = self._port_total[k]
-            arr[:, c + 2 * k] = r
-            arr[:, c + 2 * k + 1] = total
-            self._port_step[k] = float(r[-1])
-            self._port_total[k] = float(total[-1])
+        cv, cf, cfu, cvu = (list(x) for x in zip(*cap["port_columns"]))
+        w = self._wiring
+        gf, of = np.array([x.force_gain for x in w]), np.array([x.force_offset for x in w])
+        gv, ov = np.array([x.velocity_gain for x in w]), np.array([x.velocity_offset for x in w])
+        sign = np.array([x.sign for x in w])
+        v_new = arr[:, cv]
+        f_new = gf * arr[:, cf] + of
+        if prev is None:  # the first row (t0): nothing stepped yet
+            v_prev = f_prev = np.full(len(w), np.nan)
+        else:
+            v_prev, f_prev = prev[cv], gf * prev[cf] + of
+        v_old = np.vstack((v_prev, v_new[:-1]))
+        f_old = np.vstack((f_prev, f_new[:-1]))
+        f_used = arr[:, cfu]
+        v_used = (arr[:, cvu] - ov) / gv
+        with np.errstate(all="ignore"):  # a diverging run: inf and NaN as the per-step floats give them
+            r = sign * h * (f_used * 0.5 * (v_old + v_new) - v_used * 0.5 * (f_old + f_new))
+        if prev is None:
+            r[0] = 0.0
+        total = np.cumsum(np.vstack((np.array(self._port_total), r)), axis=0)[1:]
+        n = len(w)
+        arr[:, c:c + 2 * n:2] = r
+        arr[:, c + 1:c + 2 * n:2] = total
+        self._port_step[:] = r[-1].tolist()
+        self._port_total[:] = total[-1].tolist()
         cap["prev"] = arr[-1].copy()
 
     def columns(self) -> list[str]:

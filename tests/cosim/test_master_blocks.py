@@ -334,10 +334,24 @@ def test_gc_is_frozen_only_during_the_loop():
     assert gc.get_freeze_count() == 0
 
 
+class _NoopRows:
+    """A single-row observer: its presence makes the master compute the ports every step."""
+
+    def start(self, info):
+        pass
+
+    def observe(self, n, t, row):
+        pass
+
+    def finish(self, result):
+        pass
+
+
 def test_shipped_trapezoid_with_the_skip_equals_the_full_refresh(monkeypatch):
     """The shipped trapezoid (gauss-seidel, constant, the FMU's feedthrough refreshed, 0.4 s):
-    with the redundant refresh skipped every recorded column and the ride metric are the
-    same bits as with the full refresh."""
+    with the redundant refresh skipped and its 7 ports computed per block, every recorded
+    column, the ride metric and the ports' energy are the same bits as with the full refresh
+    and the ports computed every step."""
     from pathlib import Path
 
     from cosim.commands.run import apply_sets
@@ -355,7 +369,8 @@ def test_shipped_trapezoid_with_the_skip_equals_the_full_refresh(monkeypatch):
         units = build_units(sc)
         sets = _CountSets(units["hydraulics"])
         try:
-            s = run_scenario(sc, None, units=units, plots=False, keep_series=True)
+            s = run_scenario(sc, None, units=units, plots=False, keep_series=True,
+                             observers=[] if skip else [_NoopRows()])
         finally:
             for u in units.values():
                 u.terminate()
@@ -368,3 +383,4 @@ def test_shipped_trapezoid_with_the_skip_equals_the_full_refresh(monkeypatch):
         assert np.array_equal(np.asarray(a.series[k], dtype=float), np.asarray(b.series[k], dtype=float),
                               equal_nan=True), k
     assert a.EF == b.EF and not math.isnan(a.EF)
+    assert a.energy == b.energy and len(a.energy) == 7 and any(p["peak_abs_step_J"] > 0 for p in a.energy.values())
