@@ -11,9 +11,15 @@ and end beside them). Measurements:
    own summary (master wall time and its real-time factor). ``plots_s``: the five PNGs of
    one band run, timed apart.
 2. ``first_macro_step``: a new `cosim run` of a single macro step (end_time = one macro
-   step): the time from starting the process to the first macro step, plus one step and
-   writing its tiny outputs. ``startup_phases``: one fresh process timing its own
-   imports, scenario load, unit building and the units' setup/initialise.
+   step): ``to_first_step_s``, the time from the process's start (the kernel's record,
+   /proc) to its first macro step, and ``cpu_to_first_step_s``, the process's CPU time by
+   then (what the machine's load does not inflate); ``process_wall_s`` the whole process
+   (one step, its tiny outputs, exit). ``env_as_is``: this environment (the sandbox sets
+   PYTHONDONTWRITEBYTECODE=1, so every process compiles the project's sources anew);
+   ``bytecode_cache``: with Python's bytecode cache on, as on a user's machine (caches
+   under ~/.cache/hydrocosim/pycache, filled by one unmeasured run). ``startup_phases``:
+   one fresh process timing its own imports, scenario load, unit building and the FMU's
+   setup/initialise.
 3. ``loop_vs_units`` (per track, in a fresh process): the scenario run through
    cosim.run.run_scenario with the units' steppers timed: ``chassis_step_s`` (the
    chassis' do_step), ``fmu_do_step_s`` (fmi2DoStep through the FMI boundary) and
@@ -30,7 +36,14 @@ venv (e.g. the commit before a change: ``git archive C | tar -x -C DIR``), alter
 with this one run by run so both see the same machine load; the output then has
 ``this``, ``baseline`` and ``ratio`` (this / baseline of each median). Other options:
 --scenario (default scenarios/trapezoid.yaml), --end-time (default: the scenario's),
---set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,plots.
+--set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,sweep,plots.
+
+4. ``sweep_worker``: a real `dask scheduler` and `dask worker --nworkers 2 --nthreads 1`
+   (new processes of the measured code), then `cosim sweep --scheduler` of --sweep-cases
+   trapezoid cases of --sweep-end-time s (the pipe diameter swept): per case, from its
+   case.json, the runner's wall time on its worker, the master's run (summary
+   wall_time_s) and loop; ``overhead_s`` = case wall - master run, reported for each
+   worker's first case and the later ones (the measure of issue 11: <= 0.5 s).
 
 Usage: .venv/bin/python bench/bench_run.py [--tracks band,chain] [--repeat 3] [--baseline DIR]
 """
@@ -65,7 +78,7 @@ t1 = time.perf_counter()
 sc = load_scenario(Path(sys.argv[1]))
 fmu = R.builtin_fmu_path()
 t2 = time.perf_counter()
-units = R.build_units(sc, fmu)
+units = R.build_units(sc)
 t3 = time.perf_counter()
 h = units["hydraulics"]; h.setup(0.0); h.initialize()
 t4 = time.perf_counter()
@@ -136,7 +149,51 @@ def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[
     return out
 
 
+_FIRST_STEP_PROBE = r"""
+import json, os, sys, time
+def since_start():  # s since this process started (the kernel's start time, 10 ms ticks)
+    with open("/proc/self/stat") as f:
+        ticks = int(f.read().rpartition(")")[2].split()[19])
+    with open("/proc/uptime") as f:
+        return float(f.read().split()[0]) - ticks / os.sysconf("SC_CLK_TCK")
+import cosim.core as C
+first = {}
+start = C.Core.start
+def timed_start(self, *a, **k):  # the initial exchange: the last thing before the first macro step
+    r = start(self, *a, **k)
+    first.setdefault("wall", since_start()); first.setdefault("cpu", time.process_time())
+    return r
+C.Core.start = timed_start
+from cosim.cli import main
+rc = main(sys.argv[1:])
+print(json.dumps({"rc": rc, "to_first_step_s": first.get("wall"), "cpu_to_first_step_s": first.get("cpu")}))
+"""
+
+
+def _bytecode_env(code: Path) -> dict:
+    """_env with Python's bytecode cache on (PYTHONDONTWRITEBYTECODE unset, caches under the
+    user cache), as on a user's machine; this sandbox sets PYTHONDONTWRITEBYTECODE=1."""
+    env = _env(code)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env["PYTHONPYCACHEPREFIX"] = str(Path.home() / ".cache" / "hydrocosim" / "pycache")
+    return env
+
+
+def _first_step_once(code: Path, scenario: Path, sets: list[str], env: dict) -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        res = subprocess.run([sys.executable, "-c", _FIRST_STEP_PROBE, "run", str(scenario), "--out", str(Path(d) / "r"),
+                              "--no-plots", "--no-progress", *sets], capture_output=True, text=True, cwd=code, env=env)
+        wall = time.perf_counter() - t0
+    if res.returncode != 0:
+        raise RuntimeError(f"first-step probe failed: {res.stderr[-2000:]}")
+    return json.loads(res.stdout.strip().splitlines()[-1]) | {"process_wall_s": wall}
+
+
 def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
+    """A new `cosim run` of one macro step: the time from the process's start to its first
+    macro step (wall and the process's CPU), and the whole process (plus writing its tiny
+    outputs and exiting); as this environment is and with the bytecode cache on."""
     from cosim.scenario import load_scenario
 
     h = load_scenario(args.scenario).master.macro_step_s
@@ -144,12 +201,23 @@ def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
         if kv.startswith("master.macro_step_s="):
             h = float(kv.split("=", 1)[1])
     sets = _sets(args, {"master.end_time_s": repr(h)})
-    out = []
-    for k, walls in enumerate(_alternate(codes, args.repeat, lambda code: _cosim_run(code, args.scenario, sets)[0])):
+    variants = {"env_as_is": _env}
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        variants["bytecode_cache"] = _bytecode_env
+        for code in codes:  # fill the bytecode cache once, unmeasured
+            _first_step_once(code, args.scenario, sets, _bytecode_env(code))
+    out = [{} for _ in codes]
+    for name, make_env in variants.items():
+        runs = _alternate(codes, args.repeat, lambda code: _first_step_once(code, args.scenario, sets, make_env(code)))
+        for k, rs in enumerate(runs):
+            out[k][name] = {key + "_median": statistics.median(r[key] for r in rs)
+                            for key in ("to_first_step_s", "cpu_to_first_step_s", "process_wall_s")}
+            out[k][name]["to_first_step_s_runs"] = [r["to_first_step_s"] for r in rs]
+    for k, code in enumerate(codes):
         res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(args.scenario)], capture_output=True, text=True,
-                             cwd=codes[k], env=_env(codes[k]))
-        phases = json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0 else {"error": res.stderr[-1000:]}
-        out.append({"wall_s_median": statistics.median(walls), "wall_s_runs": walls, "startup_phases": phases})
+                             cwd=code, env=_env(code))
+        out[k]["startup_phases"] = (json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0
+                                    else {"error": res.stderr[-1000:]})
     return out
 
 
@@ -205,6 +273,9 @@ class _LoopTime:
     def observe(self, n: int, t: float, row: list) -> None:
         pass
 
+    def observe_block(self, rows) -> None:
+        pass
+
     def finish(self, result) -> None:
         self.loop_s = result.loop_time_s
         self.loop_cpu_s = result.loop_cpu_s
@@ -215,15 +286,13 @@ def _loop_once(args: argparse.Namespace, track: str) -> dict:
     from cosim.commands.run import apply_sets
     from cosim.run import build_units, builtin_fmu_path, run_scenario
     from cosim.scenario import load_scenario
-    from cosim.vendor_fmu import apply_capabilities
 
     sets = list(args.set) + [f"units.chassis.track={track}"]
     if args.end_time:
         sets.append(f"master.end_time_s={args.end_time}")
     sc = apply_sets(load_scenario(args.scenario), sets)
     fmu_path = builtin_fmu_path()
-    sc = apply_capabilities(sc, fmu_path)
-    units = build_units(sc, fmu_path)
+    units = build_units(sc)
     ch, fmu_step, phys = [0.0, 0], [0.0, 0], [0.0, 0]
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
     _timed_stepper(units["chassis"], ch, clock)
@@ -269,6 +338,94 @@ def _loop_summary(runs: list[dict]) -> dict:
     return med
 
 
+_DASK = str(Path(sys.executable).with_name("dask"))
+
+
+def _wait_for(cond, timeout_s: float, what: str) -> None:
+    t0 = time.perf_counter()
+    while not cond():
+        if time.perf_counter() - t0 > timeout_s:
+            raise RuntimeError(f"timed out waiting for {what}")
+        time.sleep(0.2)
+
+
+def sweep_worker(args: argparse.Namespace, code: Path) -> dict:
+    """A real `dask scheduler` + `dask worker --nworkers 2 --nthreads 1` and a `cosim sweep
+    --scheduler` of --sweep-cases trapezoid cases of --sweep-end-time s: per case on its
+    worker (case.json): the runner's wall time, the master's run (summary wall_time_s) and
+    loop; overhead = case wall - master run, for each worker's first case and the later ones."""
+    import signal
+
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        env = _env(code)
+        logs = [open(d / f"{n}.log", "w") for n in ("scheduler", "worker")]
+        sched_file = d / "scheduler.json"
+        procs = [subprocess.Popen([_DASK, "scheduler", "--scheduler-file", str(sched_file), "--port", "0",
+                                   "--no-dashboard"], cwd=d, env=env, stdout=logs[0], stderr=logs[0],
+                                  start_new_session=True)]
+        try:
+            _wait_for(lambda: sched_file.exists() and sched_file.stat().st_size > 0, 120, "the dask scheduler")
+            address = json.loads(sched_file.read_text())["address"]
+            procs.append(subprocess.Popen([_DASK, "worker", address, "--nworkers", "2", "--nthreads", "1",
+                                           "--no-dashboard", "--memory-limit", "0"], cwd=d, env=env,
+                                          stdout=logs[1], stderr=logs[1], start_new_session=True))
+            from dask.distributed import Client
+
+            with Client(address, timeout=120) as c:
+                c.wait_for_workers(2, timeout=180)
+            diameters = [0.003 + 0.0005 * k for k in range(args.sweep_cases)]
+            sweep = d / "sweep.yaml"
+            sweep.write_text(yaml_dump({"scenarios": {"trapezoid": str(args.scenario)},
+                                        "set": {"master.end_time_s": args.sweep_end_time},
+                                        "grid": {"units.hydraulics.parameters.pipe_diameter": diameters}}))
+            out = d / "out"
+            t0 = time.perf_counter()
+            res = subprocess.run([_COSIM, "sweep", str(sweep), "--scheduler", address, "--out", str(out),
+                                  "--no-progress", *args.sweep_args], capture_output=True, text=True, cwd=code, env=env)
+            wall = time.perf_counter() - t0
+            if res.returncode != 0:
+                raise RuntimeError(f"cosim sweep failed ({res.returncode}): {res.stderr[-2000:]}")
+        finally:
+            for pr in reversed(procs):
+                try:
+                    os.killpg(pr.pid, signal.SIGTERM)
+                    pr.wait(timeout=30)
+                except (ProcessLookupError, subprocess.TimeoutExpired):
+                    os.killpg(pr.pid, signal.SIGKILL)
+            for f in logs:
+                f.close()
+        import csv
+
+        rows = list(csv.DictReader((out / "sweep.csv").open()))  # completion order = order on each worker
+        cases, seen = [], set()
+        for r in rows:
+            rec = json.loads((out / "cases" / r["case"] / "case.json").read_text())
+            summ = rec["summary"] or {}
+            pid = rec["worker_pid"]
+            cases.append({"case": r["case"], "worker_pid": pid, "first_on_worker": pid not in seen,
+                          "case_wall_s": rec["wall_time_s"], "case_cpu_s": rec.get("cpu_time_s"),
+                          "master_wall_s": summ.get("wall_time_s"), "loop_s": summ.get("loop_time_s"),
+                          "overhead_s": rec["wall_time_s"] - summ.get("wall_time_s", float("nan"))})
+            seen.add(pid)
+        later = [c for c in cases if not c["first_on_worker"]]
+        first = [c for c in cases if c["first_on_worker"]]
+        med = (lambda xs: statistics.median(xs) if xs else None)
+        return {"sweep_wall_s": wall, "cases": len(cases), "workers": len(seen),
+                "first_case_overhead_s_median": med([c["overhead_s"] for c in first]),
+                "later_case_overhead_s_median": med([c["overhead_s"] for c in later]),
+                "later_case_overhead_s_max": max((c["overhead_s"] for c in later), default=None),
+                "later_case_wall_s_median": med([c["case_wall_s"] for c in later]),
+                "later_case_master_wall_s_median": med([c["master_wall_s"] for c in later]),
+                "per_case": cases}
+
+
+def yaml_dump(data: dict) -> str:
+    import yaml
+
+    return yaml.safe_dump(data, sort_keys=False)
+
+
 def _plots(args: argparse.Namespace) -> float:
     sys.path.insert(0, str(ROOT))
     from cosim.plots import plot_run
@@ -298,7 +455,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--tracks", default="band,chain")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--skip", default="", help="comma list of e2e, first, loop, plots")
+    ap.add_argument("--skip", default="", help="comma list of e2e, first, loop, sweep, plots")
+    ap.add_argument("--sweep-cases", type=int, default=8, help="cases of the sweep-worker measurement")
+    ap.add_argument("--sweep-end-time", type=float, default=1.5, help="simulated time of each sweep case (s)")
+    ap.add_argument("--sweep-arg", action="append", default=[], dest="sweep_args", metavar="ARG",
+                    help="extra argument to `cosim sweep` (repeatable)")
     ap.add_argument("--baseline", type=Path, default=None, help="another checkout, measured alternately")
     ap.add_argument("--clock", choices=["wall", "cpu"], default="wall",
                     help="loop_vs_units timed in wall time or in the process's CPU time (steadier on a loaded machine)")
@@ -330,6 +491,9 @@ def main(argv: list[str] | None = None) -> int:
         for t in tracks:
             for k, r in zip(names, loop_vs_units(args, codes, t)):
                 out[k].setdefault("loop_vs_units", {})[t] = r
+    if "sweep" not in skip:
+        for k, code in zip(names, codes):
+            out[k]["sweep_worker"] = sweep_worker(args, code)
     if "plots" not in skip:
         out["this"]["plots_s"] = _plots(args)
     meta["load_average_1min_end"] = os.getloadavg()[0]

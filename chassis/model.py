@@ -258,7 +258,10 @@ class TrackedChassis:
         for n in names:
             if n not in _INPUT_INDEX:
                 raise KeyError(f"chassis input {n!r} does not exist; inputs are {sorted(_INPUT_INDEX)}")
-        idx = np.array([_INPUT_INDEX[n] for n in names], dtype=np.intp)
+        slots = [_INPUT_INDEX[n] for n in names]
+        # a run of slots in order: a slice (writing through a fancy index costs twice as much)
+        idx = slice(slots[0], slots[-1] + 1) if slots and slots == list(range(slots[0], slots[0] + len(slots))) \
+            else np.array(slots, dtype=np.intp)
         u = self._u
         isfinite = math.isfinite
 

@@ -39,6 +39,7 @@ from cosim.connections import closest
 from cosim.errors import BadInput, FMICallError, FMUError, UnitError
 from cosim.fmi.calls import STATUS, value_call
 from cosim.fmi.description import read_description, read_fmu_variables, variable_infos
+from cosim.startup import light_blas_check
 from cosim.units import fmu_exit as _fmu_exit
 from cosim.units.base import UnitBase, Value, VariableInfo
 
@@ -254,6 +255,7 @@ class FMUUnit(UnitBase):
             raise UnitError(f"{self.name}: setup called twice (one run per unit)", unit=self.name)
         unzip = _extract(self.path)
         md = self.md
+        light_blas_check()  # a Python FMU's numba kernels load in this process (cosim.startup)
         self._t = float(start_time)
         try:
             if self.fmi3:
@@ -423,18 +425,20 @@ class FMUUnit(UnitBase):
         perm = [0] * len(order)
         for k, p in enumerate(order):
             perm[p] = k
-        pick = operator.itemgetter(*perm)
 
-        def get_mixed() -> list[Value]:
+        def get_grouped() -> list[Value]:
             vals: list[Value] = []
             for fname, fn, vr_arr, n, val_arr, _, nvals, read in calls:
                 st = fn(c, vr_arr, n, val_arr, n) if nvals else fn(c, vr_arr, n, val_arr)
                 if st:
                     check(fname, st)
                 vals += read()
-            return list(pick(vals))
+            return vals
 
-        return get_mixed
+        if perm == list(range(len(perm))):  # names already grouped by type (the master asks so)
+            return get_grouped
+        pick = operator.itemgetter(*perm)
+        return lambda: list(pick(get_grouped()))
 
     def make_setter(self, names: Sequence[str]):
         names = list(names)
