@@ -9,12 +9,14 @@ CSV, the header being line 1) through ``cosim.errors.ScenarioError`` (exit code 
 """
 from __future__ import annotations
 
+import io
+import math
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from scipy.signal import savgol_filter
 
 from cosim.errors import Problem, ScenarioError
@@ -38,24 +40,39 @@ __all__ = [
 
 COLUMNS = ("time_s", "displacement_m", "velocity_m_s", "force_n", "p_gas_pa", "p_oil_pa")
 
-_FROZEN = ConfigDict(frozen=True, extra="forbid")
+_FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+# Bounds of what a data set may hold: far beyond any real bench recording, small enough
+# that a hostile or broken file cannot exhaust memory (docs: README "Measured rig data").
+MAX_YAML_BYTES = 1 << 20
+MAX_YAML_NODES = 20_000  # after alias expansion
+MAX_YAML_DEPTH = 40
+MAX_CSV_BYTES = 256 << 20
+MAX_RUNS = 200
+RATE_TOLERANCE = 1e-3  # relative: declared sample_rate_hz against the time column
 
 
 class CylinderSpec(BaseModel):
     """Cylinder geometry (m)."""
 
     model_config = _FROZEN
-    bore_m: float = Field(gt=0)
-    rod_m: float = Field(gt=0)
-    stroke_m: float = Field(gt=0)
+    bore_m: float = Field(gt=1e-3, le=1.0)
+    rod_m: float = Field(gt=0, le=1.0)
+    stroke_m: float = Field(gt=1e-3, le=10.0)
+
+    @model_validator(mode="after")
+    def _rod_inside_bore(self):
+        if self.rod_m >= self.bore_m:
+            raise ValueError(f"rod_m {self.rod_m:g} must be smaller than bore_m {self.bore_m:g} (the oil annulus)")
+        return self
 
 
 class GasSpec(BaseModel):
     """Gas chamber: pre-charge (Pa abs) at x = 0, volume (m3), polytropic index (-)."""
 
     model_config = _FROZEN
-    precharge_pressure_pa: float = Field(gt=0)
-    precharge_volume_m3: float = Field(gt=0)
+    precharge_pressure_pa: float = Field(gt=1e4, le=1e9)
+    precharge_volume_m3: float = Field(gt=1e-8, le=1.0)
     polytropic_index: float = Field(ge=1.0, le=1.7)
 
 
@@ -63,41 +80,41 @@ class OilSpec(BaseModel):
     """Oil properties and the tank pressure (Pa abs)."""
 
     model_config = _FROZEN
-    density_kg_m3: float = Field(gt=0)
-    dynamic_viscosity_pa_s: float = Field(gt=0)
-    tank_pressure_pa: float = Field(gt=0)
+    density_kg_m3: float = Field(ge=100.0, le=5000.0)
+    dynamic_viscosity_pa_s: float = Field(ge=1e-5, le=10.0)
+    tank_pressure_pa: float = Field(ge=1e3, le=1e8)
 
 
 class PipeSpec(BaseModel):
     """Damping pipe between the oil chamber and the tank."""
 
     model_config = _FROZEN
-    length_m: float = Field(gt=0)
-    diameter_m: float = Field(gt=0)
-    loss_coefficient_inflow: float = Field(ge=0)
-    loss_coefficient_outflow: float = Field(ge=0)
+    length_m: float = Field(gt=1e-4, le=100.0)
+    diameter_m: float = Field(gt=1e-4, le=0.5)
+    loss_coefficient_inflow: float = Field(ge=0, le=100.0)
+    loss_coefficient_outflow: float = Field(ge=0, le=100.0)
 
 
 class FrictionSpec(BaseModel):
     """Nominal LuGre values (paper Table 2)."""
 
     model_config = _FROZEN
-    sigma0_n_m: float = Field(gt=0)
-    sigma1_n_s_m: float = Field(ge=0)
-    sigma2_n_s_m: float = Field(ge=0)
-    static_force_n: float = Field(ge=0)
-    coulomb_force_n: float = Field(ge=0)
-    stribeck_velocity_m_s: float = Field(gt=0)
+    sigma0_n_m: float = Field(ge=1e2, le=1e10)
+    sigma1_n_s_m: float = Field(ge=0, le=1e6)
+    sigma2_n_s_m: float = Field(ge=0, le=1e6)
+    static_force_n: float = Field(gt=0, le=1e6, description="> 0: the Stribeck curve g(v) must stay positive")
+    coulomb_force_n: float = Field(gt=0, le=1e6)
+    stribeck_velocity_m_s: float = Field(ge=1e-5, le=10.0)
 
 
 class NoiseSpec(BaseModel):
     """Sensor noise standard deviations."""
 
     model_config = _FROZEN
-    force_n: float = Field(gt=0)
-    pressure_pa: float = Field(gt=0)
-    displacement_m: float = Field(ge=0)
-    velocity_m_s: float = Field(ge=0)
+    force_n: float = Field(gt=0, le=1e6)
+    pressure_pa: float = Field(gt=0, le=1e8)
+    displacement_m: float = Field(ge=0, le=1.0)
+    velocity_m_s: float = Field(ge=0, le=100.0)
 
 
 class Excitation(BaseModel):
@@ -105,17 +122,17 @@ class Excitation(BaseModel):
 
     model_config = _FROZEN
     kind: Literal["sine"]
-    frequency_hz: float = Field(gt=0)
-    amplitude_m: float = Field(gt=0)
-    ramp_periods: float = Field(default=0.0, ge=0)
+    frequency_hz: float = Field(gt=0, le=1e3)
+    amplitude_m: float = Field(gt=0, le=10.0)
+    ramp_periods: float = Field(default=0.0, ge=0, le=1e3)
 
 
 class RunSpec(BaseModel):
     """One run: its CSV file, when it was recorded, what drove it."""
 
     model_config = _FROZEN
-    file: str
-    recorded_order: int = Field(ge=0)
+    file: str = Field(max_length=255)
+    recorded_order: int = Field(ge=0, le=1_000_000)
     excitation: Excitation
 
 
@@ -123,16 +140,24 @@ class Experiment(BaseModel):
     """experiment.yaml."""
 
     model_config = _FROZEN
-    rig: str = ""
+    rig: str = Field(default="", max_length=1000)
     cylinder: CylinderSpec
     gas: GasSpec
     oil: OilSpec
     pipe: PipeSpec
     friction: FrictionSpec
-    ambient_pressure_pa: float = Field(gt=0)
-    sample_rate_hz: float = Field(gt=0)
+    ambient_pressure_pa: float = Field(ge=1e3, le=1e7)
+    sample_rate_hz: float = Field(ge=1.0, le=1e6)
     sensor_noise_std: NoiseSpec
-    runs: list[RunSpec] = Field(min_length=1)
+    runs: list[RunSpec] = Field(min_length=1, max_length=MAX_RUNS)
+
+    @model_validator(mode="after")
+    def _gas_room_inside_stroke(self):
+        room = self.gas.precharge_volume_m3 / (math.pi / 4 * self.cylinder.bore_m**2)
+        if room >= self.cylinder.stroke_m:
+            raise ValueError(f"gas.precharge_volume_m3 {self.gas.precharge_volume_m3:g} fills {room:g} m of the bore, "
+                             f"more than cylinder.stroke_m {self.cylinder.stroke_m:g}: the piston would have no room")
+        return self
 
 
 class Run:
@@ -171,21 +196,93 @@ class Dataset:
         return 1.0 / self.experiment.sample_rate_hz
 
 
+def read_text_file(path: Path, what: str, max_bytes: int) -> str:
+    """A file's text, checked: it exists, is a file, is at most max_bytes, is UTF-8.
+
+    what: how the error names the file's role. Problems raise ScenarioError naming path
+    (and the line of a byte that is not UTF-8).
+    """
+    if path.is_dir():
+        raise ScenarioError(str(path), [Problem("", f"is a folder; expected the {what} file")])
+    try:
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise ScenarioError(str(path), [Problem("", f"{what} is {size} bytes; at most {max_bytes} bytes are read")])
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(str(path), [Problem("", f"{what} does not exist")]) from None
+    except OSError as exc:
+        raise ScenarioError(str(path), [Problem("", f"cannot read the {what}: {exc.strerror or exc}")]) from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise ScenarioError(str(path), [Problem("", f"byte 0x{raw[exc.start]:02x} is not UTF-8 text; save the file as UTF-8 (plain ASCII numbers)",
+                                                line=line)]) from None
+
+
+def _yaml_size(node, depth=0, memo=None):
+    """Nodes of a composed YAML document after alias expansion (aliases share node objects)."""
+    memo = {} if memo is None else memo
+    if depth > MAX_YAML_DEPTH:
+        raise _YamlTooBig(f"nested deeper than {MAX_YAML_DEPTH} levels", node)
+    key = id(node)
+    if key in memo:
+        return memo[key]
+    n = 1
+    if isinstance(node, yaml.SequenceNode):
+        for child in node.value:
+            n += _yaml_size(child, depth + 1, memo)
+    elif isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            n += _yaml_size(k, depth + 1, memo) + _yaml_size(v, depth + 1, memo)
+    if n > MAX_YAML_NODES:
+        raise _YamlTooBig(f"more than {MAX_YAML_NODES} values after expanding aliases", node)
+    memo[key] = n
+    return n
+
+
+class _YamlTooBig(Exception):
+    def __init__(self, what, node):
+        super().__init__(what)
+        self.what = what
+        self.line = node.start_mark.line + 1 if node.start_mark else None
+
+
+def _load_bounded_yaml(text: str, path: Path):
+    """yaml.safe_load with bounds on nesting depth and on the size after alias expansion."""
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _yaml_size(node)
+        return loader.construct_document(node)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = getattr(mark, "line", None)
+        raise ScenarioError(str(path), [Problem("", f"not valid YAML: {exc}", line=None if line is None else line + 1)]) from None
+    except _YamlTooBig as exc:
+        raise ScenarioError(str(path), [Problem("", f"too large: {exc.what} (an experiment.yaml needs a few hundred)", line=exc.line)]) from None
+    except RecursionError:
+        raise ScenarioError(str(path), [Problem("", f"nested too deeply (more than {MAX_YAML_DEPTH} levels)")]) from None
+    finally:
+        loader.dispose()
+
+
 def load_experiment(path: Path) -> Experiment:
     """Parse and validate experiment.yaml; every problem located by its field path."""
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(str(path), [Problem("", "experiment.yaml not found in the data set folder")]) from None
-    except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        raise ScenarioError(str(path), [Problem("", f"not valid YAML: {exc}", line=None if line is None else line + 1)]) from None
+    if not path.exists() and not path.is_symlink():
+        raise ScenarioError(str(path), [Problem("", "experiment.yaml not found in the data set folder")])
+    raw = _load_bounded_yaml(read_text_file(path, "experiment.yaml", MAX_YAML_BYTES), path)
     if not isinstance(raw, dict):
         raise ScenarioError(str(path), [Problem("", "must be a mapping with keys cylinder, gas, oil, pipe, friction, ...")])
     try:
         return Experiment.model_validate(raw)
     except ValidationError as exc:
-        problems = [Problem(".".join(str(p) for p in e["loc"]), e["msg"]) for e in exc.errors()]
+        problems = [Problem(".".join(str(p) for p in e["loc"]) or "(top level)", e["msg"]) for e in exc.errors()[:20]]
+        if len(exc.errors()) > 20:
+            problems.append(Problem("", f"... {len(exc.errors()) - 20} more problem(s)"))
         raise ScenarioError(str(path), problems) from None
 
 
@@ -201,13 +298,47 @@ def _estimate_acceleration(v: np.ndarray, h: float) -> np.ndarray:
     return savgol_filter(v, win, 3, deriv=1, delta=h)
 
 
-def _load_csv(path: Path, h: float) -> dict[str, np.ndarray]:
-    problems: list[Problem] = []
+def _parse_rows(path: Path, lines: list[str], ncol: int) -> np.ndarray:
+    """The data rows as floats; on a bad row, problems naming the first few lines."""
+    body = "\n".join(lines[1:])
     try:
-        with path.open() as fh:
-            header = fh.readline().strip()
-    except FileNotFoundError:
-        raise ScenarioError(str(path), [Problem("", "run file listed in experiment.yaml does not exist")]) from None
+        data = np.loadtxt(io.StringIO(body), delimiter=",", dtype=float, ndmin=2)
+        if data.shape[1] == ncol:
+            return data
+    except ValueError:
+        pass
+    problems: list[Problem] = []
+    bad = 0
+    for k, line in enumerate(lines[1:], start=2):
+        fields = line.split(",")
+        why = None
+        if len(fields) != ncol:
+            why = f"{len(fields)} field(s), the header has {ncol}"
+        else:
+            for name, f in zip(lines[0].split(","), fields):
+                try:
+                    float(f)
+                except ValueError:
+                    why = f"column {name.strip()}: {f.strip()[:20]!r} is not a number"
+                    break
+        if why:
+            bad += 1
+            if len(problems) < 5:
+                problems.append(Problem(f"line {k}", why))
+    if bad > len(problems):
+        problems.append(Problem("", f"... {bad - len(problems)} more bad row(s)"))
+    if not problems:
+        problems.append(Problem("", "cannot parse the rows as comma-separated numbers"))
+    raise ScenarioError(str(path), problems)
+
+
+def _load_csv(path: Path, h: float, exp_path: Path | None = None) -> dict[str, np.ndarray]:
+    problems: list[Problem] = []
+    text = read_text_file(path, "run file listed in experiment.yaml", MAX_CSV_BYTES)
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    if not lines:
+        raise ScenarioError(str(path), [Problem("line 1 (header)", f"empty file; required header: {','.join(COLUMNS)}")])
+    header = lines[0].strip()
     names = [c.strip() for c in header.split(",")]
     missing = [c for c in COLUMNS if c not in names]
     if missing:
@@ -216,22 +347,16 @@ def _load_csv(path: Path, h: float) -> dict[str, np.ndarray]:
             stem = m.rsplit("_", 1)[0]
             near = [n for n in names if n.startswith(stem.split("_")[0]) and n not in COLUMNS]
             if near:
-                hints.append(f"{m} (found {near[0]!r}: wrong unit suffix? values must be SI as {m})")
+                hints.append(f"{m} (found {near[0][:40]!r}: wrong unit suffix? values must be SI as {m})")
             else:
                 hints.append(m)
         problems.append(Problem("line 1 (header)", f"missing column(s): {', '.join(hints)}; required: {', '.join(COLUMNS)}"))
         raise ScenarioError(str(path), problems)
-    try:
-        data = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float, invalid_raise=False,
-                             usecols=[names.index(c) for c in COLUMNS])
-    except ValueError as exc:
-        raise ScenarioError(str(path), [Problem("", f"cannot parse numbers: {exc}")]) from None
-    # genfromtxt drops rows with the wrong field count when invalid_raise=False: count lines
-    with path.open() as fh:
-        n_lines = sum(1 for line in fh if line.strip()) - 1
-    data = np.atleast_2d(data)
-    if data.shape[0] != n_lines:
-        raise ScenarioError(str(path), [Problem("", f"{n_lines - data.shape[0]} row(s) have the wrong number of fields (expected {len(names)})")])
+    dup = sorted({c for c in COLUMNS if names.count(c) > 1})
+    if dup:
+        raise ScenarioError(str(path), [Problem("line 1 (header)", f"column(s) named twice: {', '.join(dup)}")])
+    all_data = _parse_rows(path, lines, len(names))
+    data = all_data[:, [names.index(c) for c in COLUMNS]]
     if data.shape[0] < 10:
         raise ScenarioError(str(path), [Problem("", f"only {data.shape[0]} data rows; a run needs many samples")])
     bad = ~np.isfinite(data)
@@ -245,6 +370,13 @@ def _load_csv(path: Path, h: float) -> dict[str, np.ndarray]:
     cols = {c: data[:, i] for i, c in enumerate(COLUMNS)}
     t = cols["time_s"]
     dt = np.diff(t)
+    step = float(np.median(dt))
+    if not abs(step - h) <= RATE_TOLERANCE * h:
+        where = str(exp_path) if exp_path is not None else "experiment.yaml"
+        rate = f"{1.0 / step:.6g} Hz" if step > 0 else "not increasing"
+        raise ScenarioError(where, [Problem(
+            "sample_rate_hz", f"declared {1.0 / h:.6g} Hz, but {path.name} is sampled at {rate} "
+            f"(median time_s step {step:.6g} s); sample_rate_hz must match the time column within {RATE_TOLERANCE:.1%}")])
     off = np.nonzero(np.abs(dt - h) > 0.01 * h)[0]
     if len(off):
         r = off[0]
@@ -267,6 +399,14 @@ def _load_csv(path: Path, h: float) -> dict[str, np.ndarray]:
     return cols
 
 
+def _run_path(folder: Path, exp_path: Path, i: int, name: str) -> Path:
+    """The run file inside the data set folder (no absolute path, no way out of it)."""
+    rel = Path(name)
+    if not name.strip() or rel.is_absolute() or ".." in rel.parts:
+        raise ScenarioError(str(exp_path), [Problem(f"runs.{i}.file", f"{name!r}: must be a file name relative to the data set folder, inside it")])
+    return folder / rel
+
+
 def load_dataset(folder: str | Path) -> Dataset:
     """Load a data set folder: experiment.yaml and each run's CSV, checked.
 
@@ -275,11 +415,20 @@ def load_dataset(folder: str | Path) -> Dataset:
     folder = Path(folder)
     if not folder.is_dir():
         raise ScenarioError(str(folder), [Problem("", "data set must be a folder holding experiment.yaml and the run CSVs")])
-    exp = load_experiment(folder / "experiment.yaml")
+    exp_path = folder / "experiment.yaml"
+    exp = load_experiment(exp_path)
     h = 1.0 / exp.sample_rate_hz
+    paths = [_run_path(folder, exp_path, i, spec.file) for i, spec in enumerate(exp.runs)]
+    seen: dict[str, int] = {}
+    for i, spec in enumerate(exp.runs):
+        if spec.file in seen:
+            raise ScenarioError(str(exp_path), [Problem(f"runs.{i}.file", f"{spec.file!r} is already run {seen[spec.file]}; each run needs its own file")])
+        seen[spec.file] = i
     runs = []
-    for spec in sorted(exp.runs, key=lambda r: r.recorded_order):
-        cols = _load_csv(folder / spec.file, h)
+    order = sorted(range(len(exp.runs)), key=lambda i: exp.runs[i].recorded_order)
+    for i in order:
+        spec = exp.runs[i]
+        cols = _load_csv(paths[i], h, exp_path)
         v = cols["velocity_m_s"]
         runs.append(Run(
             name=spec.file, order=spec.recorded_order, excitation=spec.excitation,

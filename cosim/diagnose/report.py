@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.diagnose.engine import CHANNELS, GAIN_MIN, IC_MIN, Z_MIN
+from cosim.diagnose.outputs import write_text_atomic
 from cosim.diagnose.rig import simulate_runs
 
 __all__ = ["as_json", "write_json", "write_report"]
@@ -105,10 +106,9 @@ def as_json(r) -> dict:
 
 
 def write_json(r, path) -> dict:
-    """Write as_json(r) to path; returns the dict."""
+    """Write as_json(r) to path (atomically; its folder must exist); returns the dict."""
     d = as_json(r)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(d, indent=2))
+    write_text_atomic(Path(path), json.dumps(d, indent=2))
     return d
 
 
