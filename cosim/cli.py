@@ -19,6 +19,7 @@ __all__ = ["main", "entry", "COMMAND_MODULES"]
 COMMAND_MODULES = [
     "cosim.commands.fmu",
     "cosim.commands.diagnose",
+    "cosim.commands.bench",
     "cosim.commands.run",
     "cosim.commands.steps",
     "cosim.commands.schema",
