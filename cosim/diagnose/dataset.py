@@ -251,8 +251,9 @@ class _YamlTooBig(Exception):
 
 def _load_bounded_yaml(text: str, path: Path):
     """yaml.safe_load with bounds on nesting depth and on the size after alias expansion."""
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)  # its reader already refuses control characters
         node = loader.get_single_node()
         if node is None:
             return None
@@ -261,13 +262,16 @@ def _load_bounded_yaml(text: str, path: Path):
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = getattr(mark, "line", None)
+        if line is None and isinstance(getattr(exc, "position", None), int):  # ReaderError: bad character
+            line = text[:exc.position].count("\n")
         raise ScenarioError(str(path), [Problem("", f"not valid YAML: {exc}", line=None if line is None else line + 1)]) from None
     except _YamlTooBig as exc:
         raise ScenarioError(str(path), [Problem("", f"too large: {exc.what} (an experiment.yaml needs a few hundred)", line=exc.line)]) from None
     except RecursionError:
         raise ScenarioError(str(path), [Problem("", f"nested too deeply (more than {MAX_YAML_DEPTH} levels)")]) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def load_experiment(path: Path) -> Experiment:

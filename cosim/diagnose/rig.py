@@ -389,17 +389,33 @@ def simulate_run(x, v, a, h, params, extensions=(), mass0=1.0):
     return out[0], out[1], out[2], m
 
 
-def simulate_runs(runs, h, params, extensions=()):
+def _upsample(y, k):
+    """Linear interpolation of samples y onto k sub-intervals per sample interval."""
+    n = len(y)
+    fine = np.interp(np.arange((n - 1) * k + 1) / k, np.arange(n), y)
+    return np.ascontiguousarray(fine)
+
+
+def simulate_runs(runs, h, params, extensions=(), substeps=1):
     """Simulate runs (objects with x, v, a, in recorded order), carrying the gas mass.
 
-    Returns a list of (force, p_gas, p_oil) arrays, one per run.
+    substeps: model steps per sample (> 1: the sampled inputs interpolated linearly, the
+    outputs taken at the samples; the numerical error of the 1-sample step shrinks, for
+    estimating it). Returns a list of (force, p_gas, p_oil) arrays, one per run.
     """
     th = params.vector() if isinstance(params, RigParameters) else np.asarray(params, dtype=np.float64)
     fl = _flags(extensions)
     mass = 1.0
     outs = []
+    k = int(substeps)
     for r in runs:
-        out = np.empty((3, len(r.x)))
-        mass = _simulate(r.x, r.v, r.a, float(h), th, fl, mass, out[0], out[1], out[2])
+        if k == 1:
+            out = np.empty((3, len(r.x)))
+            mass = _simulate(r.x, r.v, r.a, float(h), th, fl, mass, out[0], out[1], out[2])
+        else:
+            fine = np.empty((3, (len(r.x) - 1) * k + 1))
+            mass = _simulate(_upsample(r.x, k), _upsample(r.v, k), _upsample(r.a, k), float(h) / k, th, fl, mass,
+                             fine[0], fine[1], fine[2])
+            out = np.ascontiguousarray(fine[:, ::k])
         outs.append(out)
     return outs
