@@ -52,7 +52,10 @@ def _diagnose_one(folder: Path, truth: dict) -> dict:
         true = truth[name]
         checks[name] = {"true": true, "value": p["value"], "interval95": [lo, hi], "inside": bool(lo <= true <= hi),
                         "identifiable": p["identifiable"], "relative_width": (hi - lo) / abs(true) if true else None}
-    return {"effect": truth["effect"], "cause": d["cause"], "parameters": checks,
+    cands = {c["name"]: {k: c[k] for k in ("heldout_error", "criterion", "heldout_z", "gain", "eligible", "stage1_criterion")}
+             for c in d["candidates"]}
+    return {"effect": truth["effect"], "cause": d["cause"], "parameters": checks, "candidates": cands,
+            "baseline_heldout_error": d["baseline"]["heldout_error"], "model_runs": d["model_runs"],
             "wall_time_s": time.perf_counter() - t0, "cpu_time_s": time.process_time() - c0}
 
 

@@ -3,9 +3,8 @@
 Residuals are normalised by the sensor noise standard deviations of experiment.yaml, per
 channel (force N, gas and oil pressure Pa), so 1.0 is "as good as the sensors allow".
 Optimisation variables: log10 of positive scale parameters, value/scale of the others.
-Confidence intervals come from the Jacobian at the optimum, inflated by N/N_eff where
-N_eff is the effective sample size of the autocorrelated residuals (AR(1) estimate per
-channel): 1 kHz samples of a model error are not independent.
+Intervals: cosim.diagnose.uncertainty (from this module's Jacobian at the optimum). The
+effective sample size of autocorrelated residuals (AR(1)) serves the engine's criterion.
 """
 from __future__ import annotations
 
@@ -22,6 +21,9 @@ __all__ = [
     "FIT_SPECS",
     "BASELINE_FITTED",
     "fitted_names",
+    "to_u",
+    "from_u",
+    "bounds_u",
     "CalibrationProblem",
     "FitResult",
     "effective_sample_size",
@@ -81,19 +83,19 @@ def fitted_names(extension: str | None) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _to_u(name: str, value: float) -> float:
+def to_u(name: str, value: float) -> float:
     s = FIT_SPECS[name]
     if s.kind == "log":
         return math.log10(min(max(value, s.lo), s.hi))
     return min(max(value, s.lo), s.hi) / s.scale
 
 
-def _from_u(name: str, u: float) -> float:
+def from_u(name: str, u: float) -> float:
     s = FIT_SPECS[name]
     return 10.0 ** min(max(u, -300.0), 300.0) if s.kind == "log" else u * s.scale
 
 
-def _bounds(names):
+def bounds_u(names):
     lo = [math.log10(FIT_SPECS[n].lo) if FIT_SPECS[n].kind == "log" else FIT_SPECS[n].lo / FIT_SPECS[n].scale for n in names]
     hi = [math.log10(FIT_SPECS[n].hi) if FIT_SPECS[n].kind == "log" else FIT_SPECS[n].hi / FIT_SPECS[n].scale for n in names]
     return np.array(lo), np.array(hi)
@@ -130,7 +132,7 @@ class CalibrationProblem:
     names: the fitted parameters (default: fitted_names(extension)).
     """
 
-    def __init__(self, *, runs, h, base: RigParameters, noise, extension=None, block=5, names=None):
+    def __init__(self, *, runs, h, base: RigParameters, noise, extension=None, block=5, names=None, substeps=1):
         self.runs = runs
         self.h = h
         self.base = base
@@ -140,20 +142,21 @@ class CalibrationProblem:
         self.idx = [PARAM_NAMES.index(n) for n in self.names]
         self.sig_f, self.sig_p = noise
         self.block = int(block)
+        self.substeps = int(substeps)
         self.n_sims = 0  # model runs: one simulation of every run of the data set
         self._meas = [np.concatenate([(r.force / self.sig_f), (r.p_gas / self.sig_p), (r.p_oil / self.sig_p)]) for r in runs]
 
     def theta(self, u) -> np.ndarray:
         th = self.base.vector()
         for i, n, ui in zip(self.idx, self.names, u):
-            th[i] = _from_u(n, ui)
+            th[i] = from_u(n, ui)
         return th
 
     def u_of(self, params: RigParameters) -> np.ndarray:
-        return np.array([_to_u(n, getattr(params, n)) for n in self.names])
+        return np.array([to_u(n, getattr(params, n)) for n in self.names])
 
     def params(self, u) -> RigParameters:
-        return self.base.model_copy(update={n: _from_u(n, ui) for n, ui in zip(self.names, u)})
+        return self.base.model_copy(update={n: from_u(n, ui) for n, ui in zip(self.names, u)})
 
     def residuals_per_run(self, u, full=False) -> list[np.ndarray]:
         """Normalised residuals (model - measured)/sigma per run: [force | p_gas | p_oil].
@@ -161,7 +164,7 @@ class CalibrationProblem:
         full=False: block means (see the class docstring); full=True: every sample.
         """
         self.n_sims += 1
-        outs = simulate_runs(self.runs, self.h, self.theta(u), self.extensions)
+        outs = simulate_runs(self.runs, self.h, self.theta(u), self.extensions, substeps=self.substeps)
         res = []
         for o, m in zip(outs, self._meas):
             n = o.shape[1]
@@ -183,7 +186,12 @@ class CalibrationProblem:
 
 @dataclass
 class FitResult:
-    """A calibrated model: parameters, their intervals, fit statistics."""
+    """A calibrated model: the least-squares optimum and fit statistics.
+
+    values: the optimum's parameter values; ``values``, ``intervals`` and
+    ``identifiable`` are replaced by cosim.diagnose.uncertainty.analyse's (bias-corrected
+    values, 95 % intervals) when the engine attaches them; ``fitted`` keeps the optimum.
+    """
 
     extension: str | None
     names: tuple
@@ -192,45 +200,14 @@ class FitResult:
     cost: float
     n_sims: int
     values: dict = field(default_factory=dict)
+    fitted: dict = field(default_factory=dict)
     intervals: dict = field(default_factory=dict)
     identifiable: dict = field(default_factory=dict)
+    parts: dict = field(default_factory=dict)
     n_eff: float = 0.0
     n: int = 0
     jac: np.ndarray | None = None
     use: tuple = ()
-
-
-def _intervals(problem, res, r, segments, n_total):
-    """95 % intervals from J at the optimum with the N/N_eff inflation."""
-    j = res.jac
-    k = j.shape[1]
-    dof = max(len(r) - k, 1)
-    s2 = float(np.dot(r, r)) / dof
-    n_eff = effective_sample_size(r, segments)
-    infl = len(r) / max(n_eff, 1.0)
-    uu, sv, vt = np.linalg.svd(j, full_matrices=False)
-    tol = sv[0] * 1e-10 if sv.size else 0.0
-    inv = np.full_like(sv, 1e30)
-    keep = sv > tol
-    inv[keep] = 1.0 / sv[keep] ** 2
-    cov = (vt.T * inv) @ vt * s2 * infl
-    sd = np.sqrt(np.clip(np.diag(cov), 0, None))
-    lo, hi = _bounds(problem.names)
-    values, intervals, ident = {}, {}, {}
-    for i, n in enumerate(problem.names):
-        val = _from_u(n, res.x[i])
-        # clipped to the admissible range: an interval spanning it says "not identified"
-        a = _from_u(n, max(res.x[i] - 1.96 * sd[i], lo[i]))
-        b = _from_u(n, min(res.x[i] + 1.96 * sd[i], hi[i]))
-        values[n] = val
-        intervals[n] = [min(a, b), max(a, b)]
-        at_bound = res.x[i] <= lo[i] + 1e-6 or res.x[i] >= hi[i] - 1e-6
-        if FIT_SPECS[n].kind == "log":
-            ok = 1.96 * sd[i] < math.log10(2.0)  # interval within a factor 2 either way
-        else:
-            ok = 1.96 * sd[i] * FIT_SPECS[n].scale < 0.5 * abs(val)
-        ident[n] = bool(ok and not at_bound)
-    return values, intervals, ident, n_eff
 
 
 def fit(problem: CalibrationProblem, *, starts, use, max_nfev=60, explore_nfev=None) -> FitResult:
@@ -240,7 +217,7 @@ def fit(problem: CalibrationProblem, *, starts, use, max_nfev=60, explore_nfev=N
     explore_nfev: if given and there are several starts, each start runs this many
     evaluations and only the best continues to max_nfev.
     """
-    lo, hi = _bounds(problem.names)
+    lo, hi = bounds_u(problem.names)
     best = None
     sims0 = problem.n_sims
     if explore_nfev and len(starts) > 1:
@@ -269,10 +246,10 @@ def fit(problem: CalibrationProblem, *, starts, use, max_nfev=60, explore_nfev=N
         for c in range(3):
             segs.append((pos + c * n, pos + (c + 1) * n))
         pos += 3 * n
-    values, intervals, ident, n_eff = _intervals(problem, best, r, segs, len(r))
+    values = {n: from_u(n, x) for n, x in zip(problem.names, best.x)}
     return FitResult(extension=problem.extension, names=problem.names, u=best.x, params=problem.params(best.x),
-                     cost=float(best.cost), n_sims=problem.n_sims - sims0, values=values, intervals=intervals,
-                     identifiable=ident, n_eff=n_eff, n=len(r), jac=best.jac, use=tuple(use))
+                     cost=float(best.cost), n_sims=problem.n_sims - sims0, values=values, fitted=dict(values),
+                     n_eff=effective_sample_size(r, segs), n=len(r), jac=best.jac, use=tuple(use))
 
 
 def refit_without(problem: CalibrationProblem, full: FitResult, held: int, *, iterations=2, damping=1e-2):
@@ -282,7 +259,7 @@ def refit_without(problem: CalibrationProblem, full: FitResult, held: int, *, it
     the full Jacobian, and is halved (up to 3 times) until the training cost falls: one
     model run per trial. Returns (u, per-run residuals at u).
     """
-    lo, hi = _bounds(problem.names)
+    lo, hi = bounds_u(problem.names)
     pos = 0
     lens = {}
     rr = problem.residuals_per_run(full.u)

@@ -36,6 +36,8 @@ __all__ = [
     "COLUMNS",
     "load_dataset",
     "load_experiment",
+    "estimate_acceleration",
+    "read_text_file",
 ]
 
 COLUMNS = ("time_s", "displacement_m", "velocity_m_s", "force_n", "p_gas_pa", "p_oil_pa")
@@ -290,7 +292,7 @@ def load_experiment(path: Path) -> Experiment:
         raise ScenarioError(str(path), problems) from None
 
 
-def _estimate_acceleration(v: np.ndarray, h: float) -> np.ndarray:
+def estimate_acceleration(v: np.ndarray, h: float) -> np.ndarray:
     """Acceleration (m/s2) from the measured velocity: Savitzky-Golay derivative.
 
     The window (~21 ms) suppresses the velocity sensor noise while keeping the phase of
@@ -436,7 +438,7 @@ def load_dataset(folder: str | Path) -> Dataset:
         v = cols["velocity_m_s"]
         runs.append(Run(
             name=spec.file, order=spec.recorded_order, excitation=spec.excitation,
-            t=cols["time_s"], x=cols["displacement_m"], v=v, a=_estimate_acceleration(v, h),
+            t=cols["time_s"], x=cols["displacement_m"], v=v, a=estimate_acceleration(v, h),
             force=cols["force_n"], p_gas=cols["p_gas_pa"], p_oil=cols["p_oil_pa"],
         ))
     return Dataset(path=folder, experiment=exp, runs=runs)

@@ -19,6 +19,7 @@ import numpy as np
 
 from cosim.diagnose.calibrate import CalibrationProblem, FitResult, effective_sample_size, fit, fitted_names, refit_without
 from cosim.diagnose.rig import EXTENSIONS, RigParameters, rig_parameters_from_experiment, simulate_runs
+from cosim.diagnose.uncertainty import analyse
 
 __all__ = ["diagnose", "CHANNELS", "Z_MIN", "GAIN_MIN", "IC_MIN", "DiagnosisResult"]
 
@@ -46,6 +47,14 @@ _NESTED = {
     "fluid_inertia": {"fluid_inertia_length_m": 1e-3},
     "pressure_dependent_friction": {"friction_pressure_gain": 0.0},
 }
+
+
+def attach_intervals(problem: CalibrationProblem, fr: FitResult, input_noise, seed=0) -> int:
+    """Replace fr's values/intervals/identifiable by cosim.diagnose.uncertainty's; returns
+    the model runs it cost."""
+    a = analyse(problem, fr.u, fr.jac, use=list(fr.use), input_noise=input_noise, seed=seed)
+    fr.values, fr.intervals, fr.identifiable, fr.parts = a.values, a.intervals, a.identifiable, a.parts
+    return a.model_runs
 
 
 class DiagnosisResult:
@@ -121,7 +130,20 @@ def _cross_validate(problem: CalibrationProblem, full: FitResult, n_runs, iterat
     return ho
 
 
-def diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nfev=10) -> DiagnosisResult:
+def diagnose(dataset, **kw) -> DiagnosisResult:
+    """Run the whole diagnosis on a loaded data set (see _diagnose for the options).
+
+    BLAS runs single-threaded inside: the fits' matrices are tall and thin (36000 x 9),
+    where a second BLAS thread gains nothing and, on a loaded machine, made each SVD
+    seven times slower (measured: 124 ms against 17 ms).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _diagnose(dataset, **kw)
+
+
+def _diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nfev=10) -> DiagnosisResult:
     """Run the whole diagnosis on a loaded data set (cosim.diagnose.dataset.Dataset).
 
     progress: optional callable(str) for log lines; cv_iterations: Gauss-Newton steps of
@@ -154,6 +176,8 @@ def diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nf
         starts.append(nominal.model_copy(update={"lugre_fs": nominal.lugre_fs * s, "lugre_fc": nominal.lugre_fc * s,
                                                  "lugre_sigma1": nominal.lugre_sigma1 * s}))
     base_fit = fit(pb, starts=starts, use=list(range(n_runs)), max_nfev=fit_nfev, explore_nfev=explore_nfev)
+    input_noise = (exp.sensor_noise_std.displacement_m, exp.sensor_noise_std.velocity_m_s)
+    interval_runs = attach_intervals(pb, base_fit, input_noise)
     calib_runs = pb.n_sims
     say(f"baseline calibrated: cost {base_fit.cost:.4g}, {pb.n_sims} model runs")
     base_res = pb.residuals_per_run(base_fit.u, full=True)
@@ -171,19 +195,22 @@ def diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nf
         st = [base_fit.params.model_copy(update=upd) for upd in ([_NESTED[ext]] if ext in _NESTED else []) + _EXT_STARTS[ext]]
         s1 = fit(ps, starts=st, use=list(range(n_runs)), max_nfev=explore_nfev, explore_nfev=explore_nfev)
         # stage 2: everything together from the best stage-1 point
+        s1_res = ps.residuals_per_run(s1.u, full=True)
+        dk = len(fitted_names(ext)) - len(fitted_names(None))
+        dic1, _ = _ic_delta(base_res, s1_res, dk)
         fr = fit(pe, starts=[s1.params], use=list(range(n_runs)), max_nfev=fit_nfev)
+        interval_runs += attach_intervals(pe, fr, input_noise)
         ext_res = pe.residuals_per_run(fr.u, full=True)
         ho = _cross_validate(pe, fr, n_runs, cv_iterations) if n_runs > 1 else ext_res
-        dk = len(fitted_names(ext)) - len(fitted_names(None))
         dic, neff = _ic_delta(base_res, ext_res, dk)
         z = _heldout_z(base_ho, ho)
         ms_ho = _channel_ms(ho)
         cands.append({
             "name": ext, "fit": fr, "residuals": ext_res, "heldout": ho,
             "heldout_error": _err(ms_ho), "heldout_channels": ms_ho, "criterion": dic, "z": z,
-            "n_eff": neff, "model_runs": pe.n_sims + ps.n_sims,
+            "n_eff": neff, "model_runs": pe.n_sims + ps.n_sims, "stage1_criterion": dic1, "stage1_model_runs": ps.n_sims,
         })
-        say(f"{ext}: held-out {_err(ms_ho):.4g}, dIC {dic:.4g}, z {z:.3g}, {pe.n_sims + ps.n_sims} model runs, {time.perf_counter() - t0:.1f} s")
+        say(f"{ext}: stage 1 dIC {dic1:.4g} ({ps.n_sims} runs); held-out {_err(ms_ho):.4g}, dIC {dic:.4g}, z {z:.3g}, {pe.n_sims + ps.n_sims} model runs, {time.perf_counter() - t0:.1f} s")
 
     base_ms_ho = _channel_ms(base_ho)
     base_err = _err(base_ms_ho)
@@ -192,7 +219,7 @@ def diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nf
         c["eligible"] = bool(c["z"] > Z_MIN and c["gain"] > GAIN_MIN and c["criterion"] < IC_MIN)
     eligible = [c for c in cands if c["eligible"]]
     chosen = min(eligible, key=lambda c: c["heldout_error"]) if eligible else None
-    total_sims = sum(p.n_sims for p in problems.values())
+    total_sims = sum(p.n_sims for p in problems.values()) + interval_runs
     return DiagnosisResult(
         dataset=dataset, nominal=nominal, nominal_residuals=nominal_res, baseline_fit=base_fit,
         baseline_residuals=base_res, baseline_heldout=base_ho, baseline_heldout_channels=base_ms_ho,

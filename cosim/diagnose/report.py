@@ -17,6 +17,7 @@ import numpy as np
 from cosim.diagnose.engine import CHANNELS, GAIN_MIN, IC_MIN, Z_MIN
 from cosim.diagnose.outputs import write_text_atomic
 from cosim.diagnose.rig import simulate_runs
+from cosim.diagnose.uncertainty import MEANING
 
 __all__ = ["as_json", "write_json", "write_report"]
 
@@ -39,7 +40,7 @@ def _channels(ms, noise):
 
 
 def _params(fr):
-    return {n: {"value": _num(fr.values[n]), "interval95": [_num(v) for v in fr.intervals[n]],
+    return {n: {"value": _num(fr.values[n]), "fitted": _num(fr.fitted[n]), "interval95": [_num(v) for v in fr.intervals[n]],
                 "identifiable": fr.identifiable[n]} for n in fr.names}
 
 
@@ -64,6 +65,7 @@ def as_json(r) -> dict:
         "runs_simulated": r.runs_simulated,
         "paper_ga_model_runs": 40000,
         "wall_time_s": _num(r.wall_time_s),
+        "interval_meaning": MEANING,
         "decision_rule": (f"cause = candidate with the lowest held-out error among those with held-out z > {Z_MIN:g}, "
                           f"gain > {GAIN_MIN:g} and criterion < {IC_MIN:g}; else none"),
     }
@@ -73,7 +75,7 @@ def as_json(r) -> dict:
             "name": c["name"], "heldout_error": _num(c["heldout_error"]), "criterion": _num(c["criterion"]),
             "heldout_z": _num(c["z"]), "gain": _num(c["gain"]), "eligible": c["eligible"],
             "heldout_channels": _channels(c["heldout_channels"], r.noise),
-            "parameters": _params(fr), "model_runs": c["model_runs"],
+            "parameters": _params(fr), "model_runs": c["model_runs"], "stage1_criterion": _num(c["stage1_criterion"]),
         })
     sig = (r.noise[0], r.noise[1], r.noise[1])
     models = {"nominal": r.nominal_residuals, "baseline": r.baseline_residuals}
@@ -243,10 +245,7 @@ def write_report(r, folder) -> Path:
              f"Model runs (one simulation of all {nr} runs each): {r.model_runs} in all, "
              f"{r.calibration_model_runs} for the baseline calibration (the paper's GA: 40,000); "
              f"wall time {r.wall_time_s:.1f} s.", "",
-             "Intervals: 95 %, from the Jacobian at the optimum, inflated by N/N_eff of the "
-             "residuals. They count the output sensors' noise only: the noise of the measured "
-             "displacement/velocity that drive the model and the 1 kHz step bias estimates "
-             "beyond them (on synthetic data: sigma1 by up to ~4x, the others by < 0.5 %).", "",
+             MEANING, "",
              "## Residual statistics per run (measured - model, RMS and mean)", "",
              "| run | channel | nominal RMS | nominal mean | calibrated RMS | calibrated mean | extended RMS |",
              "|---|---|---|---|---|---|---|"]
@@ -259,10 +258,17 @@ def write_report(r, folder) -> Path:
             lines.append(f"| {run.name} | {CHANNELS[c]} ({_UNITS[CHANNELS[c]]}) | {np.sqrt(np.mean(rn**2)):.4g} | "
                          f"{np.mean(rn):.4g} | {np.sqrt(np.mean(rb**2)):.4g} | {np.mean(rb):.4g} | {np.sqrt(np.mean(re**2)):.4g} |")
     lines += ["", f"Sensor noise: force {r.noise[0]:g} N, pressures {r.noise[1]:g} Pa.", "",
-              "## Calibrated baseline parameters (95 % intervals, autocorrelation-inflated)", "",
-              "| parameter | value | interval | identifiable |", "|---|---|---|---|"]
-    for n, p in d["baseline"]["parameters"].items():
-        lines.append(f"| {n} | {_g(p['value'], '.4g')} | [{_g(p['interval95'][0])}, {_g(p['interval95'][1])}] | {'yes' if p['identifiable'] else '**no**'} |")
+              ]
+    tables = [("Calibrated baseline (the paper's model)", d["baseline"]["parameters"])]
+    if r.chosen is not None:
+        tables.insert(0, (f"Named model: baseline + {r.cause}", d["extended"]["parameters"]))
+    for title, params in tables:
+        lines += [f"## {title}: parameters, 95 % intervals", "",
+                  "| parameter | value | 95 % interval | identifiable | fitted optimum |", "|---|---|---|---|---|"]
+        for n, p in params.items():
+            lines.append(f"| {n} | {_g(p['value'], '.4g')} | [{_g(p['interval95'][0])}, {_g(p['interval95'][1])}] | "
+                         f"{'yes' if p['identifiable'] else '**no**'} | {_g(p['fitted'], '.4g')} |")
+        lines.append("")
     lines += ["", "## Candidates", "", "| extension | held-out error | gain | criterion (dIC) | held-out z | eligible | own parameter(s) |",
               "|---|---|---|---|---|---|---|"]
     for c in d["candidates"]:

@@ -281,7 +281,15 @@ def _point(x_rel, v_rel, v_prev, acc, h, z_old, temp_old, vg_old, mass, s_old, t
             scale = 0.05
         fc *= scale
         fs *= scale
-    z = lugre_z_update(z_old, 0.5 * (v_rel + v_prev), h, th[P_S0], fc, fs, th[P_VS])
+    nz = fl[LUGRE_SUBSTEPS_SLOT]
+    if nz <= 1:
+        z = lugre_z_update(z_old, 0.5 * (v_rel + v_prev), h, th[P_S0], fc, fs, th[P_VS])
+    else:
+        # the velocity varies linearly over the sample step: nz exact updates at the
+        # sub-steps' mean velocities (the bristle state is the stiff, fast part)
+        z = z_old
+        for j in range(nz):
+            z = lugre_z_update(z, v_prev + (v_rel - v_prev) * (j + 0.5) / nz, h / nz, th[P_S0], fc, fs, th[P_VS])
     ff = lugre_force(z, v_rel, th[P_S0], th[P_S1], th[P_S2], fc, fs, th[P_VS])
     fstop, _ = end_stop_force(x_rel, v_rel, th[P_XTOP], th[P_XBOT], th[P_KST], th[P_CST])
     patm = th[P_ATM]
@@ -363,14 +371,21 @@ def _simulate(x, v, a, h, th, fl, mass0, out_f, out_p1, out_p2):
     return mass
 
 
-def _flags(extensions) -> np.ndarray:
+LUGRE_SUBSTEPS_SLOT = len(EXTENSIONS)  # flags slot after the extensions' on/off flags
+# two bristle updates per sample: at one, the 1 kHz step's error biased sigma1 three-fold
+# against the LSODA reference (tests/cosim/diagnose/independent_rig.py); two remove it
+# (four change nothing more) for ~1.3x the cost of a model run
+LUGRE_SUBSTEPS = 2
+
+
+def _flags(extensions, lugre_substeps=LUGRE_SUBSTEPS) -> np.ndarray:
     ext = tuple(extensions or ())
     for e in ext:
         if e not in EXTENSIONS:
             raise ValueError(f"unknown extension {e!r}; valid: {', '.join(EXTENSIONS)}")
     if "oil_compressibility" in ext and "fluid_inertia" in ext:
         raise ValueError("oil_compressibility and fluid_inertia cannot be combined in this rig model")
-    return np.array([1 if e in ext else 0 for e in EXTENSIONS], dtype=np.int64)
+    return np.array([1 if e in ext else 0 for e in EXTENSIONS] + [int(lugre_substeps)], dtype=np.int64)
 
 
 def simulate_run(x, v, a, h, params, extensions=(), mass0=1.0):
