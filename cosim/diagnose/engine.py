@@ -9,7 +9,12 @@ with Neff_c the AR(1) effective sample size of the extended model's residuals in
 c, so 1 kHz samples are not counted as independent. A cause is named only when the
 held-out improvement is larger than the noise explains (z-score of the held-out squared
 error difference, with its own effective sample size, above Z_MIN), the relative gain is
-at least GAIN_MIN and dIC < IC_MIN; else `none`.
+at least GAIN_MIN and dIC < IC_MIN; else `none`. A candidate is first fitted with
+friction held at the calibrated baseline (stage 1: its own parameter and the pre-charge);
+one whose stage-1 dIC does not reach SCREEN_IC is screened out there (no full fit, no
+held-out error): on 70 data sets of the independent generator every true effect passed
+with stage-1 dIC below -2000 (bench/study_diagnose_coverage.py). The candidates can be
+fitted in forked worker processes (``jobs``).
 """
 from __future__ import annotations
 
@@ -21,12 +26,13 @@ from cosim.diagnose.calibrate import CalibrationProblem, FitResult, effective_sa
 from cosim.diagnose.rig import EXTENSIONS, RigParameters, rig_parameters_from_experiment, simulate_runs
 from cosim.diagnose.uncertainty import analyse
 
-__all__ = ["diagnose", "CHANNELS", "Z_MIN", "GAIN_MIN", "IC_MIN", "DiagnosisResult"]
+__all__ = ["diagnose", "attach_intervals", "CHANNELS", "Z_MIN", "GAIN_MIN", "IC_MIN", "SCREEN_IC", "DiagnosisResult"]
 
 CHANNELS = ("force", "p_gas", "p_oil")
 Z_MIN = 3.0
 GAIN_MIN = 0.01
 IC_MIN = -10.0
+SCREEN_IC = -20.0
 
 # starting values of each extension's own parameter (several starts)
 _EXT_STARTS = {
@@ -143,9 +149,58 @@ def diagnose(dataset, **kw) -> DiagnosisResult:
         return _diagnose(dataset, **kw)
 
 
-def _diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nfev=10) -> DiagnosisResult:
+_CTX = None  # the shared inputs of the candidate fits (read by forked workers, not pickled)
+
+
+def _candidate(ext: str) -> dict:
+    """Fit one candidate extension against the calibrated baseline (see the module doc).
+
+    Stage 1: the extension's own parameter(s) and the pre-charge, friction held at the
+    calibrated baseline, from several starts (cheap: 2-3 model runs per step). A candidate
+    whose stage-1 criterion does not reach SCREEN_IC stops there (``screened``). Stage 2:
+    everything together from the best stage-1 point, its intervals, held-out errors.
+    """
+    c = _CTX
+    runs, h, noise, base_fit, n_runs = c["runs"], c["h"], c["noise"], c["base_fit"], c["n_runs"]
+    own = [n for n in fitted_names(ext) if n not in fitted_names(None)] + ["gas_precharge_pressure_pa"]
+    ps = CalibrationProblem(runs=runs, h=h, base=base_fit.params, noise=noise, extension=ext, names=own)
+    st = [base_fit.params.model_copy(update=upd) for upd in ([_NESTED[ext]] if ext in _NESTED else []) + _EXT_STARTS[ext]]
+    s1 = fit(ps, starts=st, use=list(range(n_runs)), max_nfev=c["explore_nfev"], explore_nfev=c["explore_nfev"])
+    dk = len(fitted_names(ext)) - len(fitted_names(None))
+    dic1, _ = _ic_delta(c["base_res"], ps.residuals_per_run(s1.u, full=True), dk)
+    out = {"name": ext, "stage1_criterion": dic1, "screened": dic1 >= SCREEN_IC}
+    if out["screened"]:
+        out.update(fit=s1, residuals=None, heldout=None, heldout_error=None, heldout_channels=None, criterion=dic1,
+                   z=None, n_eff=None, model_runs=ps.n_sims)
+        return out
+    pe = CalibrationProblem(runs=runs, h=h, base=c["nominal"], noise=noise, extension=ext)
+    fr = fit(pe, starts=[s1.params], use=list(range(n_runs)), max_nfev=c["fit_nfev"])
+    interval_runs = attach_intervals(pe, fr, c["input_noise"])
+    ext_res = pe.residuals_per_run(fr.u, full=True)
+    ho = _cross_validate(pe, fr, n_runs, c["cv_iterations"]) if n_runs > 1 else ext_res
+    dic, neff = _ic_delta(c["base_res"], ext_res, dk)
+    ms_ho = _channel_ms(ho)
+    out.update(fit=fr, residuals=ext_res, heldout=ho, heldout_error=_err(ms_ho), heldout_channels=ms_ho, criterion=dic,
+               z=_heldout_z(c["base_ho"], ho), n_eff=neff, model_runs=pe.n_sims + ps.n_sims + interval_runs)
+    return out
+
+
+def _map_candidates(jobs: int) -> list[dict]:
+    """_candidate for every extension, in EXTENSIONS order; over ``jobs`` forked processes."""
+    import multiprocessing as mp
+
+    if jobs <= 1 or "fork" not in mp.get_all_start_methods():
+        return [_candidate(e) for e in EXTENSIONS]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as pool:
+        return list(pool.map(_candidate, EXTENSIONS))
+
+
+def _diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_nfev=10, jobs=1) -> DiagnosisResult:
     """Run the whole diagnosis on a loaded data set (cosim.diagnose.dataset.Dataset).
 
+    jobs: processes for the candidate fits (1: in this process; the results are the same);
     progress: optional callable(str) for log lines; cv_iterations: Gauss-Newton steps of
     each leave-one-run-out refit; fit_nfev: evaluation cap of a full calibration;
     explore_nfev: evaluation cap of each start before the best one is continued.
@@ -184,42 +239,30 @@ def _diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_n
     base_ho = _cross_validate(pb, base_fit, n_runs, cv_iterations) if n_runs > 1 else base_res
     say(f"baseline cross-validated: {pb.n_sims} model runs")
 
-    cands = []
-    for ext in EXTENSIONS:
-        pe = make(ext)
-        # stage 1: the extension's own parameter(s) and the pre-charge, friction held at
-        # the calibrated baseline, from several starts (cheap: 2-3 model runs per step)
-        own = [n for n in fitted_names(ext) if n not in fitted_names(None)] + ["gas_precharge_pressure_pa"]
-        ps = CalibrationProblem(runs=runs, h=h, base=base_fit.params, noise=noise, extension=ext, names=own)
-        problems[(ext, "stage1")] = ps
-        st = [base_fit.params.model_copy(update=upd) for upd in ([_NESTED[ext]] if ext in _NESTED else []) + _EXT_STARTS[ext]]
-        s1 = fit(ps, starts=st, use=list(range(n_runs)), max_nfev=explore_nfev, explore_nfev=explore_nfev)
-        # stage 2: everything together from the best stage-1 point
-        s1_res = ps.residuals_per_run(s1.u, full=True)
-        dk = len(fitted_names(ext)) - len(fitted_names(None))
-        dic1, _ = _ic_delta(base_res, s1_res, dk)
-        fr = fit(pe, starts=[s1.params], use=list(range(n_runs)), max_nfev=fit_nfev)
-        interval_runs += attach_intervals(pe, fr, input_noise)
-        ext_res = pe.residuals_per_run(fr.u, full=True)
-        ho = _cross_validate(pe, fr, n_runs, cv_iterations) if n_runs > 1 else ext_res
-        dic, neff = _ic_delta(base_res, ext_res, dk)
-        z = _heldout_z(base_ho, ho)
-        ms_ho = _channel_ms(ho)
-        cands.append({
-            "name": ext, "fit": fr, "residuals": ext_res, "heldout": ho,
-            "heldout_error": _err(ms_ho), "heldout_channels": ms_ho, "criterion": dic, "z": z,
-            "n_eff": neff, "model_runs": pe.n_sims + ps.n_sims, "stage1_criterion": dic1, "stage1_model_runs": ps.n_sims,
-        })
-        say(f"{ext}: stage 1 dIC {dic1:.4g} ({ps.n_sims} runs); held-out {_err(ms_ho):.4g}, dIC {dic:.4g}, z {z:.3g}, {pe.n_sims + ps.n_sims} model runs, {time.perf_counter() - t0:.1f} s")
+    global _CTX
+    _CTX = dict(runs=runs, h=h, nominal=nominal, noise=noise, base_fit=base_fit, base_res=base_res, base_ho=base_ho,
+                input_noise=input_noise, n_runs=n_runs, fit_nfev=fit_nfev, explore_nfev=explore_nfev,
+                cv_iterations=cv_iterations)
+    try:
+        cands = _map_candidates(jobs)
+    finally:
+        _CTX = None
+    for c in cands:
+        tail = (f"held-out {c['heldout_error']:.4g}, dIC {c['criterion']:.4g}, z {c['z']:.3g}" if not c["screened"]
+                else "screened out (stage 1 below the bar)")
+        say(f"{c['name']}: stage 1 dIC {c['stage1_criterion']:.4g}; {tail}; {c['model_runs']} model runs")
 
     base_ms_ho = _channel_ms(base_ho)
     base_err = _err(base_ms_ho)
     for c in cands:
+        if c["screened"]:
+            c["gain"], c["eligible"] = None, False
+            continue
         c["gain"] = 1.0 - c["heldout_error"] / base_err if base_err > 0 else 0.0
         c["eligible"] = bool(c["z"] > Z_MIN and c["gain"] > GAIN_MIN and c["criterion"] < IC_MIN)
     eligible = [c for c in cands if c["eligible"]]
     chosen = min(eligible, key=lambda c: c["heldout_error"]) if eligible else None
-    total_sims = sum(p.n_sims for p in problems.values()) + interval_runs
+    total_sims = sum(p.n_sims for p in problems.values()) + interval_runs + sum(c["model_runs"] for c in cands)
     return DiagnosisResult(
         dataset=dataset, nominal=nominal, nominal_residuals=nominal_res, baseline_fit=base_fit,
         baseline_residuals=base_res, baseline_heldout=base_ho, baseline_heldout_channels=base_ms_ho,

@@ -4,7 +4,9 @@ One cylinder of the hydropneumatic FMU (cylinder[1]; the other five held at rest
 mode: valve B joins the common line to the tank, so cylinder 1's damping pipe ends at
 tank pressure like the bench's) follows the shaker's motion
 x = A r(t) sin(2 pi f t), r = (1 - cos(pi t / T))/2 over the first ramp period T, then 1,
-v = dx/dt, set as the FMU's inputs at every sample (first-order hold over the step).
+v = dx/dt, set as the FMU's inputs at every sample; the outputs are read there, then the
+step is taken with the secant slope (x_{i+1} - x_i)/h as the velocity, so the FMU's
+first-order hold x_i + v (t - t_i) follows the prescribed motion to the next sample.
 The FMU's force, gas and oil pressure and friction outputs are recorded at the sample
 rate, optionally with the bench's sensor noise, and written in the bench data format
 (../shared/docs/bench-data.md: experiment.yaml + one CSV per run) so `cosim diagnose`
@@ -130,8 +132,12 @@ def run_bench(fmu_path, runs, *, duration_s=None, sample_rate_hz=1000.0, paramet
             step = unit.make_stepper()
             for i in range(n):
                 setter((float(x[i]), float(v[i])))
-                rec[i] = getter()
+                rec[i] = getter()  # the outputs at t_i: the motion's own x and v
                 if i + 1 < n:
+                    # the step holds x_i + v (t - t_i): give it the secant slope so the
+                    # hold ends at x_{i+1} (with v(t_i) held, the bristle state lags half a
+                    # step: sigma0 v h / 2, ~25 N at 1 cm/s and 1 kHz)
+                    setter((float(x[i]), float((x[i + 1] - x[i]) / h)))
                     step(t[i], h)
         finally:
             unit.terminate()

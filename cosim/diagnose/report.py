@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.diagnose.engine import CHANNELS, GAIN_MIN, IC_MIN, Z_MIN
+from cosim.diagnose.engine import CHANNELS, GAIN_MIN, IC_MIN, SCREEN_IC, Z_MIN
 from cosim.diagnose.outputs import write_text_atomic
 from cosim.diagnose.rig import simulate_runs
 from cosim.diagnose.uncertainty import MEANING
@@ -40,8 +40,14 @@ def _channels(ms, noise):
 
 
 def _params(fr):
-    return {n: {"value": _num(fr.values[n]), "fitted": _num(fr.fitted[n]), "interval95": [_num(v) for v in fr.intervals[n]],
-                "identifiable": fr.identifiable[n]} for n in fr.names}
+    """Parameters of a fit; a screened candidate's stage-1 fit has no intervals (None)."""
+    return {n: {"value": _num(fr.values[n]), "fitted": _num(fr.fitted[n]),
+                "interval95": [_num(v) for v in fr.intervals[n]] if n in fr.intervals else None,
+                "identifiable": fr.identifiable.get(n)} for n in fr.names}
+
+
+def _opt(x):
+    return None if x is None else _num(x)
 
 
 def as_json(r) -> dict:
@@ -67,14 +73,15 @@ def as_json(r) -> dict:
         "wall_time_s": _num(r.wall_time_s),
         "interval_meaning": MEANING,
         "decision_rule": (f"cause = candidate with the lowest held-out error among those with held-out z > {Z_MIN:g}, "
-                          f"gain > {GAIN_MIN:g} and criterion < {IC_MIN:g}; else none"),
+                          f"gain > {GAIN_MIN:g} and criterion < {IC_MIN:g}; else none. A candidate whose stage-1 "
+                          f"criterion (friction held at the baseline) is not below {SCREEN_IC:g} is screened out"),
     }
     for c in r.candidates:
         fr = c["fit"]
         out["candidates"].append({
-            "name": c["name"], "heldout_error": _num(c["heldout_error"]), "criterion": _num(c["criterion"]),
-            "heldout_z": _num(c["z"]), "gain": _num(c["gain"]), "eligible": c["eligible"],
-            "heldout_channels": _channels(c["heldout_channels"], r.noise),
+            "name": c["name"], "screened": c["screened"], "heldout_error": _opt(c["heldout_error"]),
+            "criterion": _num(c["criterion"]), "heldout_z": _opt(c["z"]), "gain": _opt(c["gain"]), "eligible": c["eligible"],
+            "heldout_channels": _channels(c["heldout_channels"], r.noise) if c["heldout_channels"] else None,
             "parameters": _params(fr), "model_runs": c["model_runs"], "stage1_criterion": _num(c["stage1_criterion"]),
         })
     sig = (r.noise[0], r.noise[1], r.noise[1])
@@ -273,7 +280,11 @@ def write_report(r, folder) -> Path:
               "|---|---|---|---|---|---|---|"]
     for c in d["candidates"]:
         own = {k: v for k, v in c["parameters"].items() if k not in d["baseline"]["parameters"]}
-        owns = ", ".join(f"{k} = {_g(v['value'])} [{_g(v['interval95'][0])}, {_g(v['interval95'][1])}]" for k, v in own.items())
+        owns = ", ".join(f"{k} = {_g(v['value'])}" + (f" [{_g(v['interval95'][0])}, {_g(v['interval95'][1])}]" if v["interval95"] else "")
+                         for k, v in own.items())
+        if c["screened"]:
+            lines.append(f"| {c['name']} | - | - | {_g(c['criterion'], '.4g')} (stage 1) | - | no (screened out) | {owns} |")
+            continue
         lines.append(f"| {c['name']} | {_g(c['heldout_error'], '.4g')} | {_g(c['gain'], '.2%')} | {_g(c['criterion'], '.4g')} | {_g(c['heldout_z'])} | "
                      f"{'yes' if c['eligible'] else 'no'} | {owns} |")
     lines += ["", f"Rule: {d['decision_rule']}.", "",

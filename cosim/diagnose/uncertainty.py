@@ -182,10 +182,11 @@ def analyse(problem, u, j, *, use, input_noise, n_boot=N_BOOT, block_s=BLOCK_S, 
     out = Intervals(model_runs=runs)  # the residuals above are counted by the problem
     for i, name in enumerate(problem.names):
         spec = FIT_SPECS[name]
-        centre = float(np.clip(u[i] - bias[i], lo_b[i], hi_b[i]))
+        at_bound = u[i] <= lo_b[i] + 1e-6 or u[i] >= hi_b[i] - 1e-6
+        # on a bound the linear steps say nothing: no correction, the interval from the bound
+        centre = float(u[i] if at_bound else np.clip(u[i] - bias[i], lo_b[i], hi_b[i]))
         half = _Z95 * sd[i]
         a, b = max(centre - half, lo_b[i]), min(centre + half, hi_b[i])
-        at_bound = u[i] <= lo_b[i] + 1e-6 or u[i] >= hi_b[i] - 1e-6
         value = from_u(name, centre)
         if spec.kind == "log":
             ok = half < math.log10(2.0)

@@ -140,3 +140,56 @@ def test_bench_refuses_a_non_empty_folder(tmp_path, capsys):
     code = main(["bench", "--amplitude", "0.01", "--duration", "0.2", "--out", str(tmp_path / "o")])
     assert code == 2 and "--force" in capsys.readouterr().err
     assert (tmp_path / "o" / "mine.txt").read_text() == "keep"
+
+
+# three runs of the bench's range (0.5-4 Hz), 6 s each: enough to separate the effects
+ROUND_TRIP_RUNS = ((0.5, 0.030), (2.0, 0.015), (4.0, 0.006))
+
+
+@pytest.fixture(scope="module")
+def fmu():
+    from cosim.run import builtin_fmu_path
+
+    return builtin_fmu_path()
+
+
+def _round_trip(fmu, folder, overrides):
+    """FMU bench data with the bench's sensor noise, diagnosed by the real command.
+
+    The FMU runs with 4 internal steps per 1 ms sample (max_internal_step 0.25 ms): at its
+    default 1 ms its split gas-temperature update makes the effective time constant 0.1 %
+    shorter, more than the diagnosis' interval is wide (measured: 0.4192 against 0.42).
+    """
+    from cosim.diagnose.fmu_bench import fmu_parameters, run_bench, write_bench_dataset
+
+    over = {"max_internal_step": 2.5e-4, **overrides}
+    runs = run_bench(fmu, ROUND_TRIP_RUNS, duration_s=6.0, parameters=over)
+    write_bench_dataset(folder, runs, parameters=fmu_parameters(fmu, over), noise_scale=1.0, seed=11)
+    out = folder.parent / f"{folder.name}.json"
+    assert main(["diagnose", str(folder), "--json", str(out), "--quiet"]) == 0
+    return json.loads(out.read_text())
+
+
+def test_round_trip_fmu_bench_data_is_diagnosed_none(fmu, tmp_path):
+    """The FMU is the paper's model: its own bench data, with sensor noise, needs no extension."""
+    d = _round_trip(fmu, tmp_path / "none", {})
+    assert d["cause"] == "none", [(c["name"], c["gain"], c["criterion"], c["heldout_z"]) for c in d["candidates"]]
+    assert d["baseline"]["heldout_error"] < 1.1  # at the sensor noise (1.0)
+    p = d["baseline"]["parameters"]
+    for name, true in (("gas_precharge_pressure_pa", 801325.0), ("polytropic_index", 1.3)):
+        lo, hi = p[name]["interval95"]
+        assert lo <= true <= hi, (name, p[name])
+
+
+def test_round_trip_fmu_gas_heat_transfer_is_found_with_its_time_constant(fmu, tmp_path):
+    """gas_heat_transfer switched on in the FMU (its default tau = 0.42 s): the diagnosis
+    names it and the FMU's time constant lies inside the reported 95 % interval."""
+    from cosim.diagnose.fmu_bench import fmu_parameters
+
+    tau = fmu_parameters(fmu)["gas_thermal_time_constant"]
+    d = _round_trip(fmu, tmp_path / "heat", {"gas_heat_transfer": True})
+    assert d["cause"] == "gas_heat_transfer"
+    p = d["extended"]["parameters"]["gas_thermal_time_constant_s"]
+    assert p["identifiable"]
+    assert p["interval95"][0] <= tau <= p["interval95"][1], (p, tau)
+    assert p["interval95"][1] / p["interval95"][0] < 1.05  # and the interval says something
