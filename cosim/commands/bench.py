@@ -127,6 +127,11 @@ def run(args) -> int:
                      float((params["gas_precharge_pressure"] * (v0 / (v0 - a1 * x)) ** params["gas_polytropic_index"]
                             - params["ambient_pressure"]) * a1) for x in (r.amplitude_m, -r.amplitude_m)],
                  "stroke_end_jumps": jumps}
+        for j in jumps:  # the steady LuGre sliding force reverses: 2 (g(v) + sigma2 v)
+            vj = j["speed_m_s"]
+            g = params["lugre_coulomb_force"] + (params["lugre_static_force"] - params["lugre_coulomb_force"]) * math.exp(
+                -((vj / params["lugre_stribeck_velocity"]) ** 2))
+            j["steady_friction_reversal_n"] = 2.0 * (g + params["lugre_sigma2"] * vj)
         for end in ("top", "bottom"):
             js = [j["jump_n"] for j in jumps if j["end"] == end]
             entry[f"mean_jump_{end}_n"] = sum(js) / len(js) if js else None

@@ -20,7 +20,8 @@ direction changing"): at each reversal t_r of the motion, F(t_r - d) - F(t_r + d
 d = ``JUMP_OFFSET_S``. The two samples are mirror images of the sine about its extreme
 (same displacement, opposite velocity), so the gas spring cancels exactly and the jump
 is the friction's reversal plus the pipe's (small) asymmetry: steady LuGre sliding
-predicts 2 (g(v_d) + sigma2 v_d), g the Stribeck curve, v_d = |v(t_r - d)|.
+predicts 2 (g(v_d) + sigma2 v_d), g the Stribeck curve, v_d = |v(t_r - d)| (bench.json's
+``steady_friction_reversal_n``, from the FMU's LuGre parameters).
 """
 from __future__ import annotations
 

@@ -33,6 +33,15 @@ def _g(x, fmt=".3g"):
     return "unbounded" if x is None else format(x, fmt)
 
 
+def _iv(lo, hi):
+    """An interval with the digits that tell its ends apart (3 significant at least)."""
+    if lo is None or hi is None:
+        return f"[{_g(lo)}, {_g(hi)}]"
+    scale = max(abs(lo), abs(hi), 1e-300)
+    digits = 3 if hi <= lo else max(3, min(10, 2 + math.ceil(-math.log10(max((hi - lo) / scale, 1e-12)))))
+    return f"[{lo:.{digits}g}, {hi:.{digits}g}]"
+
+
 def _channels(ms, noise):
     sig = (noise[0], noise[1], noise[1])
     return {c: {"normalised": _num(math.sqrt(m)), "rms": _num(math.sqrt(m) * s), "unit": _UNITS[c]}
@@ -273,14 +282,15 @@ def write_report(r, folder) -> Path:
         lines += [f"## {title}: parameters, 95 % intervals", "",
                   "| parameter | value | 95 % interval | identifiable | fitted optimum |", "|---|---|---|---|---|"]
         for n, p in params.items():
-            lines.append(f"| {n} | {_g(p['value'], '.4g')} | [{_g(p['interval95'][0])}, {_g(p['interval95'][1])}] | "
-                         f"{'yes' if p['identifiable'] else '**no**'} | {_g(p['fitted'], '.4g')} |")
+            lo, hi = p["interval95"]
+            lines.append(f"| {n} | {_g(p['value'], '.6g')} | {_iv(lo, hi)} | "
+                         f"{'yes' if p['identifiable'] else '**no**'} | {_g(p['fitted'], '.6g')} |")
         lines.append("")
     lines += ["", "## Candidates", "", "| extension | held-out error | gain | criterion (dIC) | held-out z | eligible | own parameter(s) |",
               "|---|---|---|---|---|---|---|"]
     for c in d["candidates"]:
         own = {k: v for k, v in c["parameters"].items() if k not in d["baseline"]["parameters"]}
-        owns = ", ".join(f"{k} = {_g(v['value'])}" + (f" [{_g(v['interval95'][0])}, {_g(v['interval95'][1])}]" if v["interval95"] else "")
+        owns = ", ".join(f"{k} = {_g(v['value'], '.4g')}" + (f" {_iv(*v['interval95'])}" if v["interval95"] else "")
                          for k, v in own.items())
         if c["screened"]:
             lines.append(f"| {c['name']} | - | - | {_g(c['criterion'], '.4g')} (stage 1) | - | no (screened out) | {owns} |")

@@ -28,7 +28,8 @@ its Jacobian J (block-mean rows, see CalibrationProblem) and residuals r:
 3. The correction's own uncertainty is taken as HEDGE times its size.
 
 Half-width = 1.96 sqrt(max(var_sandwich, var_bootstrap) + (HEDGE bias)^2) around the
-corrected value, mapped back to the parameter's units.
+corrected value (around the optimum for a parameter flagged unidentifiable: there the
+linear steps mean nothing), mapped back to the parameter's units.
 """
 from __future__ import annotations
 
@@ -182,16 +183,19 @@ def analyse(problem, u, j, *, use, input_noise, n_boot=N_BOOT, block_s=BLOCK_S, 
     out = Intervals(model_runs=runs)  # the residuals above are counted by the problem
     for i, name in enumerate(problem.names):
         spec = FIT_SPECS[name]
-        at_bound = u[i] <= lo_b[i] + 1e-6 or u[i] >= hi_b[i] - 1e-6
-        # on a bound the linear steps say nothing: no correction, the interval from the bound
-        centre = float(u[i] if at_bound else np.clip(u[i] - bias[i], lo_b[i], hi_b[i]))
+        at_bound = u[i] <= lo_b[i] + 1e-3 or u[i] >= hi_b[i] - 1e-3
         half = _Z95 * sd[i]
-        a, b = max(centre - half, lo_b[i]), min(centre + half, hi_b[i])
-        value = from_u(name, centre)
+        centre = float(np.clip(u[i] - bias[i], lo_b[i], hi_b[i]))
         if spec.kind == "log":
             ok = half < math.log10(2.0)
         else:
-            ok = half * spec.scale < 0.5 * abs(value)
+            ok = half * spec.scale < 0.5 * abs(from_u(name, centre))
+        if at_bound or not ok:
+            # the linear steps say nothing about a parameter the data do not pin (or one
+            # held by its bound): no correction; the interval around the optimum
+            centre = float(u[i])
+        a, b = max(centre - half, lo_b[i]), min(centre + half, hi_b[i])
+        value = from_u(name, centre)
         out.fitted[name] = from_u(name, u[i])
         out.values[name] = value
         out.intervals[name] = [from_u(name, a), from_u(name, b)]
