@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from cosim.diagnose.calibrate import CalibrationProblem, FitResult, effective_sample_size, fit, fitted_names, refit_without
-from cosim.diagnose.rig import EXTENSIONS, RigParameters, rig_parameters_from_experiment, simulate_runs
+from cosim.diagnose.rig import EXTENSIONS, rig_parameters_from_experiment
 from cosim.diagnose.uncertainty import analyse
 
 __all__ = ["diagnose", "attach_intervals", "CHANNELS", "Z_MIN", "GAIN_MIN", "IC_MIN", "SCREEN_IC", "DiagnosisResult"]
@@ -215,15 +215,8 @@ def _diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_n
     noise = (exp.sensor_noise_std.force_n, exp.sensor_noise_std.pressure_pa)
     n_runs = len(runs)
 
-    problems = {}
-
-    def make(ext):
-        p = CalibrationProblem(runs=runs, h=h, base=nominal, noise=noise, extension=ext)
-        problems[ext] = p
-        return p
-
     # 1) nominal baseline
-    pb = make(None)
+    pb = CalibrationProblem(runs=runs, h=h, base=nominal, noise=noise)
     nominal_res = pb.residuals_per_run(pb.u_of(nominal), full=True)
     # 2) calibrated baseline, several starts (friction is the multimodal part)
     starts = [nominal]
@@ -262,7 +255,7 @@ def _diagnose(dataset, *, progress=None, cv_iterations=2, fit_nfev=25, explore_n
         c["eligible"] = bool(c["z"] > Z_MIN and c["gain"] > GAIN_MIN and c["criterion"] < IC_MIN)
     eligible = [c for c in cands if c["eligible"]]
     chosen = min(eligible, key=lambda c: c["heldout_error"]) if eligible else None
-    total_sims = sum(p.n_sims for p in problems.values()) + interval_runs + sum(c["model_runs"] for c in cands)
+    total_sims = pb.n_sims + interval_runs + sum(c["model_runs"] for c in cands)
     return DiagnosisResult(
         dataset=dataset, nominal=nominal, nominal_residuals=nominal_res, baseline_fit=base_fit,
         baseline_residuals=base_res, baseline_heldout=base_ho, baseline_heldout_channels=base_ms_ho,

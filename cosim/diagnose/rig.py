@@ -58,7 +58,6 @@ from fmus.physics.components import (
     gas_pressure,
     lugre_force,
     lugre_z_update,
-    pipe_flow,
     pipe_pressure_drop,
 )
 

@@ -6,7 +6,6 @@ acceleration estimate matching the analytic derivative of the shaker command.
 """
 from __future__ import annotations
 
-import math
 import shutil
 
 import numpy as np
@@ -15,7 +14,7 @@ import yaml
 
 from cosim.diagnose.dataset import load_dataset
 from cosim.diagnose.synthetic import excitation, write_dataset
-from cosim.errors import BadInput, ScenarioError
+from cosim.errors import ScenarioError
 
 
 @pytest.fixture(scope="module")
@@ -120,18 +119,12 @@ def test_unknown_yaml_key_and_missing_run_file(good, tmp_path):
     assert "nope.csv" in str(e.value)
 
 
-def test_cli_exit_code_2_on_bad_data(good, tmp_path, capsys):
-    from cosim.commands import diagnose as cmd
+def test_cli_exit_code_2_on_missing_experiment_yaml(good, tmp_path, capsys):
+    """Through the real entry point: exit code 2, the file named, no traceback."""
+    from cosim.cli import main
 
     d = _copy(good, tmp_path)
     (d / "experiment.yaml").unlink()
-    import argparse
-
-    parser = argparse.ArgumentParser()
-    sub = parser.add_subparsers(dest="command")
-    cmd.register(sub)
-    args = parser.parse_args(["diagnose", str(d), "--quiet"])
-    with pytest.raises(BadInput) as e:
-        args.func(args)
-    assert e.value.exit_code == 2 and "experiment.yaml" in str(e.value)
-    assert math.isfinite(e.value.exit_code)
+    assert main(["diagnose", str(d), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "experiment.yaml" in err and "not found" in err and "Traceback" not in err
