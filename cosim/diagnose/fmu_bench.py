@@ -263,12 +263,7 @@ def bench_figures(folder, runs, *, skip_s=0.0) -> list[Path]:
             ax.grid(alpha=0.3)
             if j == 0 and row == 0:
                 ax.legend(fontsize=7)
-    fig.suptitle("Fig. 8: friction force against velocity and displacement", fontsize=10)
-    fig.tight_layout()
-    p = folder / "fig8_friction.png"
-    fig.savefig(p)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(_save(plt, fig, "Fig. 8: friction force against velocity and displacement", folder / "fig8_friction.png"))
 
     fig, axs = plt.subplots(1, 2, figsize=(10, 4.2), dpi=90)
     for j, r in enumerate(runs):
@@ -283,10 +278,13 @@ def bench_figures(folder, runs, *, skip_s=0.0) -> list[Path]:
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Fig. 9: exerted force of the cylinder (FMU)", fontsize=10)
-    fig.tight_layout()
-    p = folder / "fig9_force.png"
-    fig.savefig(p)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(_save(plt, fig, "Fig. 9: exerted force of the cylinder (FMU)", folder / "fig9_force.png"))
     return paths
+
+
+def _save(plt, fig, title, path):
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path

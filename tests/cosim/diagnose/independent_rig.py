@@ -45,6 +45,9 @@ __all__ = ["EFFECTS", "NOMINAL", "BENCH_RUNS", "Truth", "draw_truth", "simulate"
 EFFECTS = ("none", "gas_heat_transfer", "oil_compressibility", "seal_leakage", "mount_compliance",
            "fluid_inertia", "pressure_dependent_friction")
 
+# the bench's nominal description (../shared/docs/bench-data.md), written out here on
+# purpose: this module shares no code with the diagnosis (cosim/diagnose/synthetic.py
+# holds the same values for the diagnosis' own quick tests)
 NOMINAL = {
     "rig": "independent single-cylinder bench model (tests)",
     "cylinder": {"bore_m": 0.060, "rod_m": 0.050, "stroke_m": 0.155},

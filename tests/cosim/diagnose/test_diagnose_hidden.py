@@ -54,8 +54,10 @@ def _check(d, truth):
         assert p["interval95"][0] <= truth[name] <= p["interval95"][1], (name, p, truth[name])
 
 
-# default suite: the five bench runs at half length; no effect and two effects
-@pytest.mark.parametrize("seed,effect", [(201, "none"), (202, "gas_heat_transfer"), (203, "mount_compliance")])
+# default suite: the five bench runs at half length; no effect, and the effect whose form
+# the baseline's friction imitates best (gas_heat_transfer is found in the default suite
+# by the FMU round trip and on the measured data set)
+@pytest.mark.parametrize("seed,effect", [(201, "none"), (203, "mount_compliance")])
 def test_hidden_effect_found_default(tmp_path, seed, effect):
     d, truth = _diagnose(tmp_path, seed, effect, duration_s=6.0, report=(effect == "none"))
     _check(d, truth)
