@@ -25,6 +25,8 @@ def register(subparsers) -> None:
     p.add_argument("--report", dest="report_dir", default=None,
                    help="write plots and report.md into DIR (its parent must exist; a non-empty DIR needs --force)")
     p.add_argument("--force", action="store_true", help="replace an existing --json file / write into a non-empty --report folder")
+    p.add_argument("--jobs", type=int, default=1, choices=range(1, 9), metavar="N",
+                   help="processes for the candidate fits, 1-8 (default 1; 2 roughly halves that phase on an idle 2-core machine)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
 
@@ -45,7 +47,7 @@ def run(args) -> int:
     if args.report_dir:
         report_dir = check_output_folder(args.report_dir, flag="--report", force=args.force, protected=inputs)
     log = None if args.quiet else (lambda s: print(f"diagnose: {s}", file=sys.stderr))
-    result = diagnose(ds, progress=log)
+    result = diagnose(ds, progress=log, jobs=args.jobs)
     # the JSON first: the result is kept even if the plots fail
     d = write_json(result, json_path) if json_path is not None else as_json(result)
     if report_dir is not None:

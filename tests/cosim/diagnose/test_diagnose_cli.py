@@ -150,3 +150,17 @@ def test_yaml_alias_bomb_is_refused_quickly(ds, capsys):
     (ds / "experiment.yaml").write_text(bomb)
     code, err = _run(capsys, ds)
     assert code == 2 and "too large" in err and "experiment.yaml" in err
+
+
+def test_jobs_2_gives_the_same_diagnosis_as_jobs_1(good, tmp_path):
+    """--jobs fits the candidates in forked workers: the JSON is the same but for timing."""
+    import json
+
+    outs = []
+    for jobs in (1, 2):
+        out = tmp_path / f"d{jobs}.json"
+        assert main(["diagnose", str(good), "--json", str(out), "--quiet", "--jobs", str(jobs)]) == 0
+        d = json.loads(out.read_text())
+        d.pop("wall_time_s")
+        outs.append(d)
+    assert outs[0] == outs[1]
