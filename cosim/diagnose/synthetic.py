@@ -1,4 +1,8 @@
-"""Synthetic bench data sets with one hidden effect (for tests and the benchmark).
+"""Synthetic bench data sets with one hidden effect, made with the diagnosis' own rig model.
+
+For quick tests of the data format and the fitting machinery. Data made with the model
+the diagnosis fits cannot test the model's form: the hidden-effect tests, the coverage
+study and the benchmark use the independent rig model (tests/cosim/diagnose/independent_rig.py).
 
 The generator runs the rig model with one extension switched on (random parameters in a
 plausible range) or none, with off-nominal friction and pre-charge, at ``substeps`` times
