@@ -43,7 +43,7 @@ from cosim.diagnose.calibrate import FIT_SPECS, bounds_u, from_u
 from cosim.diagnose.dataset import Run, estimate_acceleration
 from cosim.diagnose.rig import simulate_runs
 
-__all__ = ["MEANING", "BLOCK_S", "N_BOOT", "HEDGE", "PROXY_WINDOW_S", "FINE_SUBSTEPS", "Intervals", "analyse", "block_groups"]
+__all__ = ["MEANING", "BLOCK_S", "N_BOOT", "HEDGE", "PROXY_WINDOW_S", "FINE_SUBSTEPS", "Intervals", "analyse", "block_groups", "sandwich_variance"]
 
 BLOCK_S = 0.25
 N_BOOT = 8
@@ -140,20 +140,23 @@ def _bootstrap(problem, u, j, use, input_noise, n_boot, seed):
     return steps.mean(axis=0), steps.std(axis=0, ddof=1) if n_boot > 1 else np.zeros(len(u)), n_boot + FINE_SUBSTEPS
 
 
-def _run_jackknife(j, r, problem, use):
-    """Variance of the leave-one-run-out estimates (one linear step each), jackknife-scaled."""
-    a = j.T @ j
-    pos = 0
-    deltas = []
-    for i in use:
-        m = 3 * (len(problem.runs[i].x) // problem.block)
-        g = slice(pos, pos + m)
-        pos += m
-        bread = np.linalg.pinv(a - j[g].T @ j[g], rcond=1e-12)
-        deltas.append(bread @ (j[g].T @ r[g]))
-    dd = np.array(deltas)
-    nr = len(deltas)
-    return (nr - 1) / nr * np.sum((dd - dd.mean(axis=0)) ** 2, axis=0)
+def sandwich_variance(j, r, groups) -> np.ndarray:
+    """Block-robust variances of the least-squares estimate (fit variables).
+
+    j: Jacobian (rows = residuals), r: residuals at the optimum, groups: row-index arrays
+    of blocks taken as independent of each other. (J'J)^-1 [sum_b g_b g_b'] (J'J)^-1 with
+    g_b = J_b' r_b and the usual G/(G-1) (N-1)/(N-k) small-sample factor; directions the
+    Jacobian does not see get an unbounded (1e30) variance.
+    """
+    n, k = j.shape
+    bread, null = _bread(j)
+    meat = np.zeros((k, k))
+    for g in groups:
+        s = j[g].T @ r[g]
+        meat += np.outer(s, s)
+    ng = len(groups)
+    small = ng / max(ng - 1, 1) * (n - 1) / max(n - k, 1)
+    return np.diag(bread @ meat @ bread) * small + _HUGE * np.sum(null**2, axis=1)
 
 
 def analyse(problem, u, j, *, use, input_noise, n_boot=N_BOOT, block_s=BLOCK_S, seed=0) -> Intervals:
@@ -165,17 +168,7 @@ def analyse(problem, u, j, *, use, input_noise, n_boot=N_BOOT, block_s=BLOCK_S, 
     """
     rr = problem.residuals_per_run(u)
     r = np.concatenate([rr[i] for i in use])
-    n, k = j.shape
-    bread, null = _bread(j)
-    groups = block_groups(problem, use, block_s)
-    meat = np.zeros((k, k))
-    for g in groups:
-        s = j[g].T @ r[g]
-        meat += np.outer(s, s)
-    ng = len(groups)
-    small = ng / max(ng - 1, 1) * (n - 1) / max(n - k, 1)
-    var_s = np.diag(bread @ meat @ bread) * small + _HUGE * np.sum(null**2, axis=1)
-    var_j = _run_jackknife(j, r, problem, use) if len(use) > 2 else np.zeros(k)
+    var_s = sandwich_variance(j, r, block_groups(problem, use, block_s))
     bias, sd_b, runs = _bootstrap(problem, u, j, use, input_noise, n_boot, seed)
     var = np.maximum(var_s, sd_b**2) + (HEDGE * bias) ** 2
     sd = np.sqrt(var)
@@ -201,6 +194,6 @@ def analyse(problem, u, j, *, use, input_noise, n_boot=N_BOOT, block_s=BLOCK_S, 
         out.intervals[name] = [from_u(name, a), from_u(name, b)]
         out.identifiable[name] = bool(ok and not at_bound and math.isfinite(half))
         out.parts[name] = {"sd_sandwich": float(math.sqrt(var_s[i])), "sd_bootstrap": float(sd_b[i]),
-                           "sd_jackknife": float(math.sqrt(var_j[i])),
+
                            "bias": float(bias[i]), "sd_total": float(sd[i])}
     return out
