@@ -193,3 +193,26 @@ def test_round_trip_fmu_gas_heat_transfer_is_found_with_its_time_constant(fmu, t
     assert p["identifiable"]
     assert p["interval95"][0] <= tau <= p["interval95"][1], (p, tau)
     assert p["interval95"][1] / p["interval95"][0] < 1.05  # and the interval says something
+
+
+def test_bench_options_noise_set_and_sample_rate(tmp_path):
+    """--sensor-noise adds the bench's noise (force: 4 N) to the clean FMU outputs; --set
+    reaches the FMU (a lower static friction lowers the stroke-end jump by twice the
+    difference of g(v)); --sample-rate sets the FMU step and the CSV's sampling."""
+    args = ["bench", "--amplitude", "0.03", "--duration", "3", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "clean")]) == 0
+    assert main([*args, "--out", str(tmp_path / "noisy"), "--sensor-noise", "1", "--seed", "5"]) == 0
+    assert main([*args, "--out", str(tmp_path / "fs300"), "--set", "lugre_static_force=300"]) == 0
+    assert main([*args, "--out", str(tmp_path / "r500"), "--sample-rate", "500"]) == 0
+    clean, noisy = (load_dataset(tmp_path / k).runs[0] for k in ("clean", "noisy"))
+    assert np.std(noisy.force - clean.force) == pytest.approx(4.0, rel=0.1)
+    assert np.std(noisy.p_gas - clean.p_gas) == pytest.approx(1500.0, rel=0.1)
+    assert "noise added" in (tmp_path / "noisy" / "experiment.yaml").read_text()
+    low = load_dataset(tmp_path / "fs300")
+    assert low.experiment.friction.static_force_n == 300.0
+    j0 = json.loads((tmp_path / "clean" / "bench.json").read_text())["runs"][0]["stroke_end_jumps"][0]
+    j1 = json.loads((tmp_path / "fs300" / "bench.json").read_text())["runs"][0]["stroke_end_jumps"][0]
+    drop = 2 * 100.0 * math.exp(-((j0["speed_m_s"] / TABLE2["vs"]) ** 2))  # 2 (Fs - Fs') exp(-(v/vs)^2)
+    assert j0["jump_n"] - j1["jump_n"] == pytest.approx(drop, rel=0.02)
+    r500 = load_dataset(tmp_path / "r500")
+    assert r500.experiment.sample_rate_hz == 500.0 and r500.runs[0].n == 1501
