@@ -26,7 +26,7 @@ def register(subparsers) -> None:
                    help="write plots and report.md into DIR (its parent must exist; a non-empty DIR needs --force)")
     p.add_argument("--force", action="store_true", help="replace an existing --json file / write into a non-empty --report folder")
     p.add_argument("--jobs", type=int, default=1, choices=range(1, 9), metavar="N",
-                   help="processes for the candidate fits, 1-8 (default 1; 2 roughly halves that phase on an idle 2-core machine)")
+                   help="processes for the candidate fits, 1-8 (default 1; the result is the same)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
 
