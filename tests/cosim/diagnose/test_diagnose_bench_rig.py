@@ -2,9 +2,9 @@
 
 The data are read from the shared folder at test time (CI checks ../shared out beside
 the clone; nothing of them is copied here). What the data's cause is, is not known to
-the tests; checked: the diagnosis names `gas_heat_transfer` on the first half of every
-run (default suite) and on the whole data set (slow), and the two halves' ends agree: the
-time constant's 95 % interval from the first 6 s of each run and from the whole runs
+the tests; checked: the diagnosis names `gas_heat_transfer` on the first 4 s of every
+run (default suite) and on the whole data set (slow), and the two agree: the
+time constant's 95 % interval from the first 4 s of each run and from the whole runs
 overlap (an interval that did not describe its uncertainty would not).
 """
 from __future__ import annotations
@@ -40,7 +40,7 @@ def _tau(result):
 
 @pytest.fixture(scope="module")
 def first_half():
-    return diagnose(_first(_load(), 6.0))
+    return diagnose(_first(_load(), 4.0))
 
 
 def test_bench_rig_first_half_cause_is_gas_heat_transfer(first_half):

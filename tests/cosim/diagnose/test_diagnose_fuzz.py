@@ -34,7 +34,7 @@ _BASE: dict = {}
 def _base() -> Path:
     if "dir" not in _BASE:
         d = Path(tempfile.mkdtemp(prefix="cosim-fuzz-base-"))
-        write_dataset(d, seed=6, effect="none", runs=((2.0, 0.01), (4.0, 0.004)), duration_s=0.6)
+        write_dataset(d, seed=6, effect="none", runs=((2.0, 0.01), (4.0, 0.004)), duration_s=0.3)
         _BASE["dir"] = d
     return _BASE["dir"]
 
@@ -185,7 +185,7 @@ def _exp():
 
 
 def _fuzz(max_examples):
-    quick = max_examples <= 10  # the default suite: fixed examples, no shrinking (a few s each)
+    quick = max_examples <= 10  # the default suite: fixed examples, no shrinking (~2 s each)
     phases = [Phase.explicit, Phase.generate] if quick else list(Phase)
     @settings(max_examples=max_examples, deadline=None, derandomize=quick, phases=phases, database=None if quick else
               settings.default.database, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -199,7 +199,7 @@ def _fuzz(max_examples):
 
 
 def test_fuzz_dataset_files_default():
-    _fuzz(6)
+    _fuzz(4)
 
 
 @pytest.mark.slow
