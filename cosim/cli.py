@@ -22,6 +22,7 @@ __all__ = ["main", "entry", "COMMAND_MODULES"]
 COMMAND_MODULES = [
     "cosim.commands.fmu",
     "cosim.commands.diagnose",
+    "cosim.commands.bench",
     "cosim.commands.run",
     "cosim.commands.check",
     "cosim.commands.steps",

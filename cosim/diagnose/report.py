@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.diagnose.engine import CHANNELS, GAIN_MIN, IC_MIN, Z_MIN
+from cosim.diagnose.engine import CHANNELS, GAIN_MIN, IC_MIN, SCREEN_IC, Z_MIN
+from cosim.diagnose.outputs import write_text_atomic
 from cosim.diagnose.rig import simulate_runs
+from cosim.diagnose.uncertainty import MEANING
 
 __all__ = ["as_json", "write_json", "write_report"]
 
@@ -31,6 +33,15 @@ def _g(x, fmt=".3g"):
     return "unbounded" if x is None else format(x, fmt)
 
 
+def _iv(lo, hi):
+    """An interval with the digits that tell its ends apart (3 significant at least)."""
+    if lo is None or hi is None:
+        return f"[{_g(lo)}, {_g(hi)}]"
+    scale = max(abs(lo), abs(hi), 1e-300)
+    digits = 3 if hi <= lo else max(3, min(10, 2 + math.ceil(-math.log10(max((hi - lo) / scale, 1e-12)))))
+    return f"[{lo:.{digits}g}, {hi:.{digits}g}]"
+
+
 def _channels(ms, noise):
     sig = (noise[0], noise[1], noise[1])
     return {c: {"normalised": _num(math.sqrt(m)), "rms": _num(math.sqrt(m) * s), "unit": _UNITS[c]}
@@ -38,8 +49,14 @@ def _channels(ms, noise):
 
 
 def _params(fr):
-    return {n: {"value": _num(fr.values[n]), "interval95": [_num(v) for v in fr.intervals[n]],
-                "identifiable": fr.identifiable[n]} for n in fr.names}
+    """Parameters of a fit; a screened candidate's stage-1 fit has no intervals (None)."""
+    return {n: {"value": _num(fr.values[n]), "fitted": _num(fr.fitted[n]),
+                "interval95": [_num(v) for v in fr.intervals[n]] if n in fr.intervals else None,
+                "identifiable": fr.identifiable.get(n)} for n in fr.names}
+
+
+def _opt(x):
+    return None if x is None else _num(x)
 
 
 def as_json(r) -> dict:
@@ -63,16 +80,18 @@ def as_json(r) -> dict:
         "runs_simulated": r.runs_simulated,
         "paper_ga_model_runs": 40000,
         "wall_time_s": _num(r.wall_time_s),
+        "interval_meaning": MEANING,
         "decision_rule": (f"cause = candidate with the lowest held-out error among those with held-out z > {Z_MIN:g}, "
-                          f"gain > {GAIN_MIN:g} and criterion < {IC_MIN:g}; else none"),
+                          f"gain > {GAIN_MIN:g} and criterion < {IC_MIN:g}; else none. A candidate whose stage-1 "
+                          f"criterion (friction held at the baseline) is not below {SCREEN_IC:g} is screened out"),
     }
     for c in r.candidates:
         fr = c["fit"]
         out["candidates"].append({
-            "name": c["name"], "heldout_error": _num(c["heldout_error"]), "criterion": _num(c["criterion"]),
-            "heldout_z": _num(c["z"]), "gain": _num(c["gain"]), "eligible": c["eligible"],
-            "heldout_channels": _channels(c["heldout_channels"], r.noise),
-            "parameters": _params(fr), "model_runs": c["model_runs"],
+            "name": c["name"], "screened": c["screened"], "heldout_error": _opt(c["heldout_error"]),
+            "criterion": _num(c["criterion"]), "heldout_z": _opt(c["z"]), "gain": _opt(c["gain"]), "eligible": c["eligible"],
+            "heldout_channels": _channels(c["heldout_channels"], r.noise) if c["heldout_channels"] else None,
+            "parameters": _params(fr), "model_runs": c["model_runs"], "stage1_criterion": _num(c["stage1_criterion"]),
         })
     sig = (r.noise[0], r.noise[1], r.noise[1])
     models = {"nominal": r.nominal_residuals, "baseline": r.baseline_residuals}
@@ -105,10 +124,9 @@ def as_json(r) -> dict:
 
 
 def write_json(r, path) -> dict:
-    """Write as_json(r) to path; returns the dict."""
+    """Write as_json(r) to path (atomically; its folder must exist); returns the dict."""
     d = as_json(r)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(d, indent=2))
+    write_text_atomic(Path(path), json.dumps(d, indent=2))
     return d
 
 
@@ -243,10 +261,7 @@ def write_report(r, folder) -> Path:
              f"Model runs (one simulation of all {nr} runs each): {r.model_runs} in all, "
              f"{r.calibration_model_runs} for the baseline calibration (the paper's GA: 40,000); "
              f"wall time {r.wall_time_s:.1f} s.", "",
-             "Intervals: 95 %, from the Jacobian at the optimum, inflated by N/N_eff of the "
-             "residuals. They count the output sensors' noise only: the noise of the measured "
-             "displacement/velocity that drive the model and the 1 kHz step bias estimates "
-             "beyond them (on synthetic data: sigma1 by up to ~4x, the others by < 0.5 %).", "",
+             MEANING, "",
              "## Residual statistics per run (measured - model, RMS and mean)", "",
              "| run | channel | nominal RMS | nominal mean | calibrated RMS | calibrated mean | extended RMS |",
              "|---|---|---|---|---|---|---|"]
@@ -259,15 +274,27 @@ def write_report(r, folder) -> Path:
             lines.append(f"| {run.name} | {CHANNELS[c]} ({_UNITS[CHANNELS[c]]}) | {np.sqrt(np.mean(rn**2)):.4g} | "
                          f"{np.mean(rn):.4g} | {np.sqrt(np.mean(rb**2)):.4g} | {np.mean(rb):.4g} | {np.sqrt(np.mean(re**2)):.4g} |")
     lines += ["", f"Sensor noise: force {r.noise[0]:g} N, pressures {r.noise[1]:g} Pa.", "",
-              "## Calibrated baseline parameters (95 % intervals, autocorrelation-inflated)", "",
-              "| parameter | value | interval | identifiable |", "|---|---|---|---|"]
-    for n, p in d["baseline"]["parameters"].items():
-        lines.append(f"| {n} | {_g(p['value'], '.4g')} | [{_g(p['interval95'][0])}, {_g(p['interval95'][1])}] | {'yes' if p['identifiable'] else '**no**'} |")
+              ]
+    tables = [("Calibrated baseline (the paper's model)", d["baseline"]["parameters"])]
+    if r.chosen is not None:
+        tables.insert(0, (f"Named model: baseline + {r.cause}", d["extended"]["parameters"]))
+    for title, params in tables:
+        lines += [f"## {title}: parameters, 95 % intervals", "",
+                  "| parameter | value | 95 % interval | identifiable | fitted optimum |", "|---|---|---|---|---|"]
+        for n, p in params.items():
+            lo, hi = p["interval95"]
+            lines.append(f"| {n} | {_g(p['value'], '.6g')} | {_iv(lo, hi)} | "
+                         f"{'yes' if p['identifiable'] else '**no**'} | {_g(p['fitted'], '.6g')} |")
+        lines.append("")
     lines += ["", "## Candidates", "", "| extension | held-out error | gain | criterion (dIC) | held-out z | eligible | own parameter(s) |",
               "|---|---|---|---|---|---|---|"]
     for c in d["candidates"]:
         own = {k: v for k, v in c["parameters"].items() if k not in d["baseline"]["parameters"]}
-        owns = ", ".join(f"{k} = {_g(v['value'])} [{_g(v['interval95'][0])}, {_g(v['interval95'][1])}]" for k, v in own.items())
+        owns = ", ".join(f"{k} = {_g(v['value'], '.4g')}" + (f" {_iv(*v['interval95'])}" if v["interval95"] else "")
+                         for k, v in own.items())
+        if c["screened"]:
+            lines.append(f"| {c['name']} | - | - | {_g(c['criterion'], '.4g')} (stage 1) | - | no (screened out) | {owns} |")
+            continue
         lines.append(f"| {c['name']} | {_g(c['heldout_error'], '.4g')} | {_g(c['gain'], '.2%')} | {_g(c['criterion'], '.4g')} | {_g(c['heldout_z'])} | "
                      f"{'yes' if c['eligible'] else 'no'} | {owns} |")
     lines += ["", f"Rule: {d['decision_rule']}.", "",

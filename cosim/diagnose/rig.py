@@ -58,7 +58,6 @@ from fmus.physics.components import (
     gas_pressure,
     lugre_force,
     lugre_z_update,
-    pipe_flow,
     pipe_pressure_drop,
 )
 
@@ -281,7 +280,15 @@ def _point(x_rel, v_rel, v_prev, acc, h, z_old, temp_old, vg_old, mass, s_old, t
             scale = 0.05
         fc *= scale
         fs *= scale
-    z = lugre_z_update(z_old, 0.5 * (v_rel + v_prev), h, th[P_S0], fc, fs, th[P_VS])
+    nz = fl[LUGRE_SUBSTEPS_SLOT]
+    if nz <= 1:
+        z = lugre_z_update(z_old, 0.5 * (v_rel + v_prev), h, th[P_S0], fc, fs, th[P_VS])
+    else:
+        # the velocity varies linearly over the sample step: nz exact updates at the
+        # sub-steps' mean velocities (the bristle state is the stiff, fast part)
+        z = z_old
+        for j in range(nz):
+            z = lugre_z_update(z, v_prev + (v_rel - v_prev) * (j + 0.5) / nz, h / nz, th[P_S0], fc, fs, th[P_VS])
     ff = lugre_force(z, v_rel, th[P_S0], th[P_S1], th[P_S2], fc, fs, th[P_VS])
     fstop, _ = end_stop_force(x_rel, v_rel, th[P_XTOP], th[P_XBOT], th[P_KST], th[P_CST])
     patm = th[P_ATM]
@@ -363,14 +370,21 @@ def _simulate(x, v, a, h, th, fl, mass0, out_f, out_p1, out_p2):
     return mass
 
 
-def _flags(extensions) -> np.ndarray:
+LUGRE_SUBSTEPS_SLOT = len(EXTENSIONS)  # flags slot after the extensions' on/off flags
+# two bristle updates per sample: at one, the 1 kHz step's error biased sigma1 three-fold
+# against the LSODA reference (tests/cosim/diagnose/independent_rig.py); two remove it
+# (four change nothing more) for ~1.3x the cost of a model run
+LUGRE_SUBSTEPS = 2
+
+
+def _flags(extensions, lugre_substeps=LUGRE_SUBSTEPS) -> np.ndarray:
     ext = tuple(extensions or ())
     for e in ext:
         if e not in EXTENSIONS:
             raise ValueError(f"unknown extension {e!r}; valid: {', '.join(EXTENSIONS)}")
     if "oil_compressibility" in ext and "fluid_inertia" in ext:
         raise ValueError("oil_compressibility and fluid_inertia cannot be combined in this rig model")
-    return np.array([1 if e in ext else 0 for e in EXTENSIONS], dtype=np.int64)
+    return np.array([1 if e in ext else 0 for e in EXTENSIONS] + [int(lugre_substeps)], dtype=np.int64)
 
 
 def simulate_run(x, v, a, h, params, extensions=(), mass0=1.0):
@@ -389,17 +403,33 @@ def simulate_run(x, v, a, h, params, extensions=(), mass0=1.0):
     return out[0], out[1], out[2], m
 
 
-def simulate_runs(runs, h, params, extensions=()):
+def _upsample(y, k):
+    """Linear interpolation of samples y onto k sub-intervals per sample interval."""
+    n = len(y)
+    fine = np.interp(np.arange((n - 1) * k + 1) / k, np.arange(n), y)
+    return np.ascontiguousarray(fine)
+
+
+def simulate_runs(runs, h, params, extensions=(), substeps=1):
     """Simulate runs (objects with x, v, a, in recorded order), carrying the gas mass.
 
-    Returns a list of (force, p_gas, p_oil) arrays, one per run.
+    substeps: model steps per sample (> 1: the sampled inputs interpolated linearly, the
+    outputs taken at the samples; the numerical error of the 1-sample step shrinks, for
+    estimating it). Returns a list of (force, p_gas, p_oil) arrays, one per run.
     """
     th = params.vector() if isinstance(params, RigParameters) else np.asarray(params, dtype=np.float64)
     fl = _flags(extensions)
     mass = 1.0
     outs = []
+    k = int(substeps)
     for r in runs:
-        out = np.empty((3, len(r.x)))
-        mass = _simulate(r.x, r.v, r.a, float(h), th, fl, mass, out[0], out[1], out[2])
+        if k == 1:
+            out = np.empty((3, len(r.x)))
+            mass = _simulate(r.x, r.v, r.a, float(h), th, fl, mass, out[0], out[1], out[2])
+        else:
+            fine = np.empty((3, (len(r.x) - 1) * k + 1))
+            mass = _simulate(_upsample(r.x, k), _upsample(r.v, k), _upsample(r.a, k), float(h) / k, th, fl, mass,
+                             fine[0], fine[1], fine[2])
+            out = np.ascontiguousarray(fine[:, ::k])
         outs.append(out)
     return outs
