@@ -23,7 +23,10 @@ What an algorithm may use (everything else is the master's):
   :meth:`inputs_from` (a unit's inputs for given source outputs), :meth:`read`;
 * the macro step's result: :meth:`publish` (the sample at t_n+1), :meth:`push_iterate`
   (replace it), :meth:`refresh_outputs` (feedthrough units re-read),
-  :meth:`end_macro_step` (once per macro step, last);
+  :meth:`end_macro_step` (once per macro step, last; a variable-step algorithm gives the
+  step it took), :meth:`port_residuals` (each power port's energy residual and the
+  energy it carried over a step about to be published, J);
+* ``tick_s``: the master's macro step (a variable-step algorithm's base tick, s);
 * rollback: :meth:`save_state`, :meth:`restore_state`, :meth:`free_state`;
 * speed: :meth:`compile_fast` (a generated jacobi / gauss-seidel step).
 
@@ -184,6 +187,7 @@ class Core:
             self._add_port(p, system, idx, out_index)
         self._apply_correction = correction is not None and correction.apply
         self._h = 0.0
+        self.tick_s = 0.0
 
     def _add_port(self, p: PowerPort, system: "System", idx: dict, out_index: list) -> None:
         fa, fvar = split_ref(p.force)
@@ -239,7 +243,7 @@ class Core:
     def start(self, h: float, passes: int = 3) -> None:
         """Initial exchange at t0: outputs -> inputs -> outputs, ``passes`` times (outputs
         with direct feedthrough then see their inputs' start values from the connections)."""
-        self._h = h
+        self._h = self.tick_s = h
         save = self._apply_correction
         self._apply_correction = False
         for _ in range(passes):
@@ -489,6 +493,20 @@ class Core:
         """Replace unit u's sample at t_n+1 by a new iterate."""
         self._hist[u][0] = y
 
+    def port_residuals(self, old: Sequence[Sequence[Any]], new: Sequence[Sequence[Any]],
+                       h: float) -> list[tuple[float, float]]:
+        """Per power port, for a step of h (s) from outputs ``old`` to ``new`` (one list per
+        unit) with the inputs recorded now (side-effect free, before the step is published):
+        (energy residual, J, the ``energy[<port>].step_J`` the step would give; energy the
+        port carried, h max(|P_a|, |P_b|), J)."""
+        out = []
+        inputs = self._inputs
+        for a, ja, b, ib, ia, jb, gf, of, gv, ov, sign in self._wiring:
+            p_a = inputs[a][ja] * 0.5 * (old[a][ia] + new[a][ia])
+            p_b = (inputs[b][jb] - ov) / gv * 0.5 * (gf * (old[b][ib] + new[b][ib]) + 2.0 * of)
+            out.append((sign * h * (p_a - p_b), h * max(abs(p_a), abs(p_b))))
+        return out
+
     def save_state(self, u: int) -> object:
         """Unit u's state token (the unit must roll back)."""
         return self.units[u].save_state()
@@ -510,8 +528,11 @@ class Core:
             self._setters[u](self.inputs_from(u, outs))
             outs[u] = self._refreshed[u] = self.read(u)
 
-    def end_macro_step(self) -> None:
-        """Close the macro step: feedthrough refresh, fresh flags, power ports."""
+    def end_macro_step(self, h: float | None = None) -> None:
+        """Close the macro step: feedthrough refresh, fresh flags, power ports (h: the step
+        just taken, s, when it is not the master's macro step)."""
+        if h is not None:
+            self._h = h
         fresh = self._fresh
         if self._refresh:
             self.refresh_outputs([hs[0] for hs in self._hist])

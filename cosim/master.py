@@ -67,6 +67,8 @@ class RunResult:
     end_time_s: last communication point reached; error: the exception, if any;
     wall_time_s: the whole run (setup, initialisation, steps, observers' finish);
     loop_time_s / loop_cpu_s: the macro-step loop alone (wall / process CPU time, s).
+    With a variable-step algorithm (``algorithm.variable_step``) macro_step_s is the base
+    tick every step is a whole multiple of, and steps counts the communication steps taken.
     """
 
     status: str
@@ -117,9 +119,12 @@ class RunInfo:
     columns: list[str]
     start_time_s: float
     macro_step_s: float
-    n_steps: int
+    n_steps: int  # macro steps (variable step: ticks, the most steps the run can take)
     variables: dict[str, VariableInfo]  # "unit.variable" -> info
     ports: list[str]
+    end_time_s: float = math.nan  # the last communication point (s)
+    variable_step: bool = False  # rows come at irregular times (whole multiples of macro_step_s)
+    output_interval_s: float | None = None  # the master stops at every t0 + j * this (variable step)
 
 
 class System:
@@ -171,6 +176,17 @@ class Master:
     step-mean input (without this, such an output is only first-order accurate whatever
     the extrapolation). ``"auto"``: the units whose ``direct_feedthrough`` is True
     (FMUUnit reads it from ModelStructure; pythonfmu FMUs always say True).
+    output_interval: s (> 0) or None; the output grid t0 + j * output_interval. A
+    variable-step algorithm never steps over its points (nor over an event's or the end
+    time), so observers get rows there (the ride metric samples on it); it must then be a
+    whole multiple of macro_step. Fixed-step algorithms land on it when it is a multiple of
+    their step.
+
+    Variable step (an algorithm with ``variable_step = True``, e.g. ``adaptive``):
+    macro_step is the base tick; time is t0 + k * macro_step from the integer tick
+    counter k; each ``do_step(core, n, t, h_max)`` may take any whole number of ticks up
+    to h_max (the distance to the next event, output grid point or the end) and returns
+    the step it took (s).
     """
 
     def __init__(
@@ -187,6 +203,7 @@ class Master:
         events: Sequence[Event] = (),
         substeps: Mapping[str, int] | None = None,
         feedthrough: Sequence[str] | str = (),
+        output_interval: float | None = None,
     ) -> None:
         if not (isinstance(macro_step, (int, float)) and math.isfinite(macro_step) and macro_step > 0):
             raise BadInput(f"macro_step must be a positive number of seconds, got {macro_step!r}", field="macro_step")
@@ -216,6 +233,23 @@ class Master:
             if name not in system.variables:
                 raise BadInput(f"feedthrough: no unit {name!r}; units: {', '.join(system.variables)}", field="feedthrough")
         self.algorithm.check_capabilities(system)
+        self.algorithm.check_macro_step(self.h)
+        self.variable_step = bool(getattr(self.algorithm, "variable_step", False))
+        self.output_interval = None
+        self._grid_ticks = 0
+        if output_interval is not None:
+            ok = isinstance(output_interval, (int, float)) and math.isfinite(output_interval) and output_interval > 0
+            if not ok:
+                raise BadInput(f"output_interval must be a positive number of seconds, got {output_interval!r}",
+                               field="output_interval")
+            self.output_interval = float(output_interval)
+            m = round(self.output_interval / self.h)
+            if m >= 1 and abs(m * self.h - self.output_interval) <= 1e-9 * self.output_interval:
+                self._grid_ticks = int(m)
+            elif self.variable_step:
+                raise BadInput(f"output_interval {output_interval!r} s must be a whole multiple of the base tick "
+                               f"macro_step = {self.h!r} s (the variable-step master stops on every grid point)",
+                               field="output_interval")
         self.events = sorted(events, key=lambda e: e.time_s)
         self._event_targets = self._validate_events()
         self.core: Core | None = None
@@ -272,6 +306,7 @@ class Master:
         wall0 = _time.perf_counter()
         status, message, error = "completed", "", None
         n = 0
+        progress = [0, 0]  # variable step: (steps taken, ticks reached), kept if the run fails
         loop0 = loop1 = cpu0 = cpu1 = None
         core: Core | None = None
         units = self.system.units
@@ -303,6 +338,9 @@ class Master:
                 n_steps=n_total,
                 variables={f"{u.name}.{k}": v for u in units for k, v in self.system.variables[u.name].items()},
                 ports=[p.name for p in core.ports],
+                end_time_s=t0 + n_total * h,
+                variable_step=self.variable_step,
+                output_interval_s=self.output_interval,
             )
             observers = self.observers
             for ob in observers:
@@ -322,7 +360,9 @@ class Master:
             compile_fast = getattr(self.algorithm, "compile", None)
             write_event = core.write_event
             loop0, cpu0 = _time.perf_counter(), _time.process_time()
-            for n in range(n_total):
+            if self.variable_step:
+                self._run_variable(core, events, n_total, progress)
+            for n in range(0 if self.variable_step else n_total):
                 t = t0 + n * h
                 if n == compile_at and compile_fast is not None:
                     fast = compile_fast(core)
@@ -339,7 +379,7 @@ class Master:
                     row = core.row(t1)
                     for ob in observers:
                         ob.observe(n + 1, t1, row)
-            n = n_total
+            n = progress[0] if self.variable_step else n_total
             loop1, cpu1 = _time.perf_counter(), _time.process_time()
         except UnitError as exc:
             status, message, error = "stopped", str(exc), exc
@@ -349,11 +389,15 @@ class Master:
             status, message, error = "failed", str(exc), exc
         except Exception as exc:  # noqa: BLE001 - a unit's own failure must still leave the partial results
             status, message, error = "failed", f"{type(exc).__name__}: {exc}", exc
+        if self.variable_step:
+            n, ticks = progress
+        else:
+            ticks = n
         result = RunResult(
             status=status,
             steps=n,
             start_time_s=t0,
-            end_time_s=t0 + n * h,
+            end_time_s=t0 + ticks * h,
             macro_step_s=h,
             wall_time_s=_time.perf_counter() - wall0,
             message=message,
@@ -377,6 +421,43 @@ class Master:
         if isinstance(error, (BadInput,)) and n == 0 and core is None:
             raise error
         return result
+
+    def _run_variable(self, core: Core, events: list, k_end: int, progress: list[int]) -> None:
+        """The variable-step loop: ticks k = 0 .. k_end; each step ends at most at the next
+        event tick, output grid point or k_end (progress: [steps, ticks], updated per step)."""
+        h, t0 = self.h, self.t0
+        do_step = self.algorithm.do_step
+        write_event = core.write_event
+        observers = self.observers
+        grid = self._grid_ticks
+        ev_i, n_ev = 0, len(events)
+        k = n = 0
+        while k < k_end:
+            while ev_i < n_ev and events[ev_i][0] <= k:
+                _, u, slot, value = events[ev_i]
+                write_event(u, slot, value)
+                ev_i += 1
+            limit = k_end
+            if ev_i < n_ev and events[ev_i][0] < limit:
+                limit = events[ev_i][0]
+            if grid:
+                g = (k // grid + 1) * grid
+                if g < limit:
+                    limit = g
+            taken = do_step(core, n, t0 + k * h, (limit - k) * h)
+            m = round(taken / h) if taken is not None else -1
+            if not (1 <= m <= limit - k) or abs(m * h - taken) > 1e-9 * taken:
+                raise RunFailed(f"algorithm {self.algorithm.name!r} took a step of {taken!r} s at t = "
+                                f"{t0 + k * h:.9g} s: it must be a whole number of ticks ({h:g} s) up to "
+                                f"{(limit - k) * h:.9g} s")
+            k += m
+            n += 1
+            progress[0], progress[1] = n, k
+            if observers:
+                t1 = t0 + k * h
+                row = core.row(t1)
+                for ob in observers:
+                    ob.observe(n, t1, row)
 
     def _event_step(self, e: Event) -> int:
         k = (e.time_s - self.t0) / self.h

@@ -94,6 +94,7 @@ class RunSummary:
     energy: dict[str, Any] = field(default_factory=dict)
     energy_residual_J: float = math.nan
     ride_window_s: list[float | None] = field(default_factory=list)
+    ride_sample_s: float = math.nan
     out_dir: str | None = None
     files: dict[str, str] = field(default_factory=dict)
     series: Any = None  # in-memory columns asked for by the caller (keep_series), not serialised
@@ -223,18 +224,23 @@ class _Progress:
     def start(self, info: Any) -> None:
         from tqdm import tqdm
 
+        # in ticks of the master's macro step: a variable-step run's steps are whole numbers of them
         self.bar = tqdm(total=info.n_steps, desc=self.label, unit="step", leave=False, mininterval=0.5,
                         disable=None)
         self._every = max(1, info.n_steps // 200)
+        self._t0, self._h = info.start_time_s, info.macro_step_s
+        self._next = self._every
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
-        if n and n % self._every == 0 and self.bar is not None:
-            self.bar.update(n - self._done)
-            self._done = n
+        k = round((t - self._t0) / self._h)
+        if k >= self._next and self.bar is not None:
+            self.bar.update(k - self._done)
+            self._done = k
+            self._next = k + self._every
 
     def finish(self, result: Any) -> None:
         if self.bar is not None:
-            self.bar.update(max(0, result.steps - self._done))
+            self.bar.update(max(0, round((result.end_time_s - result.start_time_s) / result.macro_step_s) - self._done))
             self.bar.close()
 
 
@@ -275,7 +281,8 @@ def run_scenario(
         variables = system.variables
         recorded = ["time"] + res.recorded
         w0, w1 = scenario.outputs.ride_window_s
-        ride = RideMetrics(unit=res.chassis, t_start_s=w0, t_end_s=w1) if res.chassis else None
+        ride = RideMetrics(unit=res.chassis, t_start_s=w0, t_end_s=w1,
+                           sample_interval_s=scenario.outputs.ride_sample_s) if res.chassis else None
         stops = _end_stop_columns(variables)
         breaks = Breakdowns(columns=stops) if stops else None
         energy = InterfaceEnergy()
@@ -311,7 +318,8 @@ def run_scenario(
             if ports else None
         master = Master(system, macro_step=m.macro_step_s, algorithm=m.algorithm.build(scenario.stepping_order()),
                         start_time=m.start_time_s, extrapolation=m.extrapolation, correction=correction,
-                        observers=obs, events=asm.events(), substeps=asm.substeps, feedthrough=m.feedthrough)
+                        observers=obs, events=asm.events(), substeps=asm.substeps, feedthrough=m.feedthrough,
+                        output_interval=scenario.outputs.ride_sample_s)
         result = master.run(t_end=m.end_time_s)
     finally:
         if asm is not None:
@@ -354,6 +362,7 @@ def run_scenario(
         energy=en,
         energy_residual_J=sum(abs(p["total_J"]) for p in en.values()) if en else math.nan,
         ride_window_s=list(ridesum["window_s"]),
+        ride_sample_s=scenario.outputs.ride_sample_s,
         out_dir=str(out) if out is not None else None,
     )
     if mem is not None:

@@ -39,6 +39,7 @@ estimates (the prediction runs every step).
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
@@ -53,11 +54,36 @@ if TYPE_CHECKING:
     from cosim.core import Core
     from cosim.master import System
 
-__all__ = ["LinearImplicit", "LinearImplicitSpec"]
+__all__ = ["LinearImplicit", "LinearImplicitSpec", "step_on", "substeps_for"]
 
 
 def _port(name: str) -> str:
     return name.rpartition(".")[0]
+
+
+def substeps_for(core: "Core", u: int, hh: float, reference_s: float) -> int:
+    """Sub-steps of unit u over hh (s): core.substeps(u) per reference_s, never longer."""
+    return max(1, math.ceil(core.substeps(u) * hh / reference_s - 1e-9))
+
+
+def step_on(core: "Core", u: int, cur: Sequence[Sequence[Any]], new: Sequence[Sequence[Any]], t: float,
+            hh: float, m: int) -> None:
+    """Step unit u over [t, t + hh] in m equal sub-steps on its sources going from outputs
+    ``cur`` (at t) to ``new`` (at t + hh, one list per unit): inputs at the end values
+    (constant extrapolation) or, per sub-step, the mean of the straight line between them
+    (otherwise; Integer and Boolean inputs at the end values). Energy correction included."""
+    end = core.inputs_from(u, new, correction=True)
+    hs = hh / m
+    if core.order == 0:
+        core.set_inputs(u, end)
+        for k in range(m):
+            core.step(u, t + k * hs, hs)
+        return
+    start = core.inputs_from(u, cur, correction=True)
+    for k in range(m):
+        w = (k + 0.5) / m
+        core.set_inputs(u, [a + w * (b - a) if isinstance(a, float) else b for a, b in zip(start, end)])
+        core.step(u, t + k * hs, hs)
 
 
 @dataclass
@@ -96,6 +122,7 @@ class LinearImplicit(Algorithm):
     refinements: int = field(default=0, repr=False)
     _g: dict = field(default_factory=dict, repr=False)
     _h: float = field(default=0.0, repr=False)
+    _dt: float = field(default=0.0, repr=False)
     _r: int = field(default=-1, repr=False)
     _prov: list[_Provider] = field(default_factory=list, repr=False)
     _terms: list[tuple[int, int, int, float]] = field(default_factory=list, repr=False)
@@ -117,7 +144,8 @@ class LinearImplicit(Algorithm):
                            field="algorithm.refresh_every")
 
     # ---------------------------------------------------------------- set-up
-    def _receiver_name(self, units: Sequence[Any]) -> str:
+    def receiver_name(self, units: Sequence[Any]) -> str:
+        """The receiver's name among units (the one accepting input laws unless named)."""
         names = [u.name for u in units]
         if self.receiver is not None:
             if self.receiver not in names:
@@ -132,7 +160,7 @@ class LinearImplicit(Algorithm):
         return takers[0]
 
     def check_capabilities(self, system: "System") -> None:
-        rname = self._receiver_name(system.units)
+        rname = self.receiver_name(system.units)
         r = system.unit(rname)
         if not getattr(r, "accepts_input_law", False):
             raise CapabilityError(
@@ -149,7 +177,7 @@ class LinearImplicit(Algorithm):
                     unit=u.name, capability="rollback")
 
     def bind(self, core: "Core") -> None:
-        r = self._r = core.unit_names.index(self._receiver_name(core.units))
+        r = self._r = core.unit_names.index(self.receiver_name(core.units))
         self.probes_total = self.refinements = 0
         self._g = {}
         self._prov = []
@@ -195,27 +223,50 @@ class LinearImplicit(Algorithm):
              depth: int) -> None:
         """Step unit u over [t, t + hh] with the receiver going from ``cur`` to ``y_end``, its
         inputs formed as the master forms them: over a whole macro step (depth 0) by
-        core.advance (extrapolation, sub-steps), else in as many sub-steps of the same
-        length, inputs at the end (constant) or interpolated (otherwise)."""
+        core.advance (extrapolation, sub-steps), else by :func:`step_on` (as many sub-steps
+        of the macro step's sub-step length, inputs at the end or interpolated)."""
         r = self._r
         if depth == 0:
             core.advance_assuming(u, t, hh, r, y_end)
             return
         new = list(cur)
         new[r] = y_end
-        end = core.inputs_from(u, new, correction=True)
-        start = core.inputs_from(u, cur, correction=True)
-        m = max(1, int(round(core.substeps(u) * hh / self._h)))
+        step_on(core, u, cur, new, t, hh, substeps_for(core, u, hh, self._h))
+
+    def prepare(self, substep_reference_s: float, sample_spacing_s: float) -> None:
+        """Before :meth:`trial` (a variable-step caller): the step the units' sub-step counts
+        refer to (core.substeps(u) sub-steps per this many s) and the spacing of the
+        receiver's last two samples (s; the prediction's slope)."""
+        self._h = substep_reference_s
+        self._dt = sample_spacing_s
+
+    def trial(self, core: "Core", cur: list[list[Any]], t: float, hh: float, *,
+              refresh: bool) -> tuple[list[list[Any]], float]:
+        """One law step of every unit over [t, t + hh] from outputs ``cur`` (one list per unit),
+        nothing split, published or rolled back: the receiver under the providers' linearised
+        law, then each provider on the receiver's new outputs (sub-steps as :func:`step_on`).
+        Returns the outputs at t + hh and the law's misfit (:meth:`_defect`: 1 = at
+        refine_rel_tol |force| + refine_abs_tol)."""
+        return self._attempt(core, cur, t, hh, 1, refresh, True)
+
+    def _attempt(self, core: "Core", cur: list[list[Any]], t: float, hh: float, depth: int,
+                 refresh: bool, measure: bool) -> tuple[list[list[Any]], float]:
+        r = self._r
+        law, parts = self._law(core, cur, t, hh, depth, refresh)
+        held = core.inputs_from(r, cur, correction=True)
+        core.set_inputs(r, held)
+        core.units[r].set_input_law(law)
+        m = core.substeps(r) if depth == 0 else substeps_for(core, r, hh, self._h)
         hs = hh / m
-        for k in range(m):
-            if core.order == 0:
-                vals = end
-            else:
-                w = (k + 0.5) / m
-                vals = [a + w * (b - a) if isinstance(a, float) else b for a, b in zip(start, end)]
-            if k == 0 or core.order > 0:
-                core.set_inputs(u, vals)
-            core.step(u, t + k * hs, hs)
+        for q in range(m):
+            core.step(r, t + q * hs, hs)
+        new = list(cur)
+        new[r] = core.read(r)
+        for u in range(core.n_units):
+            if u != r:
+                self._run(core, u, cur, new[r], t, hh, depth)
+                new[u] = core.read(u)
+        return new, (self._defect(core, cur, new, held, parts, hh) if measure else 0.0)
 
     def _predict(self, core: "Core", cur: list[list[Any]], hh: float) -> list[Any]:
         """The receiver's outputs after hh (s), extrapolated linearly from its last two samples."""
@@ -223,7 +274,7 @@ class LinearImplicit(Algorithm):
         y = list(cur[r])
         if core.n_samples(r) < 2:
             return y
-        f = hh / self._h
+        f = hh / self._dt
         return [a + f * (b - c) if isinstance(a, float) else a for a, b, c in zip(y, core.sample(r, 0), core.sample(r, 1))]
 
     def _probe(self, core: "Core", k: int, cur: list[list[Any]], y_hat: list[Any], t: float, h: float,
@@ -288,27 +339,13 @@ class LinearImplicit(Algorithm):
         """Step every unit over [t + j0 g, t + j1 g] from outputs ``cur``; returns the outputs at
         the end. Splits the interval in two (rolling every unit back) while the law's force at
         the end misses the providers' by more than the tolerance."""
-        r = self._r
         nu = core.n_units
         ta, hh = t + j0 * g, (j1 - j0) * g
         split_ok = depth < self.max_refinements and j1 - j0 >= 2
         tokens = [core.save_state(u) for u in range(nu)] if split_ok else None
         try:
-            law, parts = self._law(core, cur, ta, hh, depth, refresh or depth > 0)
-            held = core.inputs_from(r, cur, correction=True)
-            core.set_inputs(r, held)
-            core.units[r].set_input_law(law)
-            m = core.substeps(r) if depth == 0 else 1
-            hs = hh / m
-            for q in range(m):
-                core.step(r, ta + q * hs, hs)
-            new = list(cur)
-            new[r] = core.read(r)
-            for u in range(nu):
-                if u != r:
-                    self._run(core, u, cur, new[r], ta, hh, depth)
-                    new[u] = core.read(u)
-            if split_ok and self._defect(core, cur, new, held, parts, hh) > 1.0:
+            new, miss = self._attempt(core, cur, ta, hh, depth, refresh or depth > 0, split_ok)
+            if split_ok and miss > 1.0:
                 for u in range(nu):
                     core.restore_state(u, tokens[u])
                 self.refinements += 1
@@ -344,7 +381,7 @@ class LinearImplicit(Algorithm):
         r = self._r
         refresh = n % self.refresh_every == 0 or not any(self._jac)
         cur = [core.sample(u) for u in range(core.n_units)]
-        self._h = h
+        self._h = self._dt = h
         g = self._granule(core, h)
         new = self._interval(core, t, g, 0, int(round(h / g)), cur, 0, refresh)
         for u in range(core.n_units):

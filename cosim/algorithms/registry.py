@@ -8,6 +8,7 @@ The scenario's ``master.algorithm`` union, the CLI's choices and
 """
 from __future__ import annotations
 
+from cosim.algorithms.adaptive import Adaptive
 from cosim.algorithms.linear_implicit import LinearImplicit
 from cosim.algorithms.stepping import Algorithm, AlgorithmSpec, GaussSeidel, Iterative, Jacobi
 from cosim.errors import BadInput
@@ -19,6 +20,7 @@ ALGORITHM_TYPES: tuple[type[Algorithm], ...] = (
     GaussSeidel,
     Iterative,
     LinearImplicit,
+    Adaptive,
 )
 
 ALGORITHMS: dict[str, type[Algorithm]] = {a.name: a for a in ALGORITHM_TYPES}

@@ -40,9 +40,20 @@ class AlgorithmSpec(SpecModel):
 
     type: str
 
+    variable_step: ClassVar[bool] = False  # the algorithm decides each step (master.macro_step_s: the base tick)
+
     def unit_problems(self, units: Sequence[str]) -> list[tuple[tuple[str, ...], str]]:
         """Problems with the unit names this spec refers to: (field path under the spec, message)."""
         return []
+
+    def master_problems(self, macro_step_s: float, extrapolation: str) -> list[tuple[tuple[str, ...], str]]:
+        """Problems with the master's other settings: (field path under the spec, message)."""
+        return []
+
+    def substep_reference_s(self, macro_step_s: float) -> float:
+        """The step a unit's sub-step count refers to (s): the macro step; a variable-step
+        algorithm's largest step."""
+        return macro_step_s
 
     def build(self, unit_order: Sequence[str]) -> "Algorithm":  # pragma: no cover - each spec builds its own
         """The algorithm; unit_order: the scenario's preferred stepping order (units that lead first)."""
@@ -95,6 +106,7 @@ class Algorithm:
 
     name = "base"
     requires_rollback = False
+    variable_step = False
     spec: ClassVar[type[AlgorithmSpec]]
 
     def check_capabilities(self, system: "System") -> None:
@@ -111,10 +123,15 @@ class Algorithm:
                     capability="rollback",
                 )
 
+    def check_macro_step(self, h: float) -> None:
+        """Raise BadInput if the master's macro step h (s) does not suit this algorithm."""
+
     def bind(self, core: "Core") -> None:
         """Resolve names against the units once, before the first step."""
 
-    def do_step(self, core: "Core", n: int, t: float, h: float) -> None:  # pragma: no cover
+    def do_step(self, core: "Core", n: int, t: float, h: float) -> float | None:  # pragma: no cover
+        """Take macro step n from t (s). Fixed step: over h, returns None; variable step
+        (``variable_step``): any whole number of ticks up to h, returns the step taken (s)."""
         raise NotImplementedError
 
     def compile(self, core: "Core"):

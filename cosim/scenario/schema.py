@@ -27,8 +27,8 @@ never booleans, cosim.spec; a ``type:`` key picks the class where there is a cho
   = hold_tension; domain notes section 3: each command written to every unit that has
   it, or to ``unit``), or explicit ``set`` writes (patterns allowed).
 - ``outputs``: which variables to record (patterns, ``*`` glob; default: the chassis'
-  hull and cylinder signals and every unit's suspension outputs), ``decimation`` and
-  ``ride_window_s`` (the EF window).
+  hull and cylinder signals and every unit's suspension outputs), ``decimation``,
+  ``ride_window_s`` (the EF window) and ``ride_sample_s`` (its sampling interval).
 
 Index patterns everywhere: cosim.patterns. Signs and units follow docs/architecture.md
 (SI, compression positive at the cylinders) except an FMU's parameters, which are in the
@@ -246,6 +246,12 @@ class MasterSpec(SpecModel):
         return self
 
     @property
+    def substep_reference_s(self) -> float:
+        """The step a unit's sub-step count refers to (s): macro_step_s; for a variable-step
+        algorithm its largest step (cosim.algorithms.adaptive)."""
+        return self.algorithm.substep_reference_s(self.macro_step_s)
+
+    @property
     def n_steps(self) -> int:
         """Number of macro steps: t_n = start_time_s + n * macro_step_s up to end_time_s, never past it."""
         return int(math.floor((self.end_time_s - self.start_time_s) / self.macro_step_s + 1e-9))
@@ -372,6 +378,11 @@ class OutputsSpec(SpecModel):
         None, description="unit.variable patterns: [1..6] ranges, * glob; default: the chassis' hull, cylinder and "
         "wheel signals and every unit's suspension outputs (forces, flows, pressures, end stops), those they have")
     decimation: int = Field(1, ge=1, description="record every n-th macro step")
+    ride_sample_s: float = Field(
+        5e-3, gt=0, description="interval of the ride metric's samples (s): accelerations as means over each "
+        "interval (velocity differences at the grid points t0 + j * ride_sample_s), displacements at their ends; "
+        "fixed whatever the communication step (a variable-step master stops on every grid point, so it must then "
+        "be a whole multiple of master.macro_step_s). Default 5 ms: passes ISO 2631-1's whole-body band (to 80 Hz)")
     ride_window_s: tuple[float | None, float | None] = Field(
         (None, None), description="[start, end] of the EF / crest-factor window (s); null = the run's start / end. "
         "Bounce displacement and pitch are taken from their values at the window's start (static equilibrium "

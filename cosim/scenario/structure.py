@@ -106,4 +106,12 @@ def structure_problems(sc: Any, *, shortened: bool = False) -> list[tuple[tuple,
     if ok_keys:
         for rel, msg in m.algorithm.unit_problems(names):
             out.append((("master", "algorithm", *rel), msg))
+    for rel, msg in m.algorithm.master_problems(m.macro_step_s, m.extrapolation):
+        out.append((("master", "algorithm", *rel), msg))
+    if m.algorithm.variable_step:
+        dt = sc.outputs.ride_sample_s
+        k = round(dt / m.macro_step_s)
+        if k < 1 or abs(k * m.macro_step_s - dt) > 1e-9 * dt:
+            out.append((("outputs", "ride_sample_s"), f"{dt:g} s must be a whole multiple of master.macro_step_s "
+                        f"({m.macro_step_s:g} s): the variable-step master stops on every point of this grid"))
     return out

@@ -266,7 +266,7 @@ class FmuUnitSpec(UnitSpec):
     def substeps(self, ctx: UnitContext, unit: Any) -> int:
         from cosim.fmi.description import fixed_step_s
 
-        h = ctx.scenario.master.macro_step_s
+        h = ctx.scenario.master.substep_reference_s
         md = getattr(unit, "md", None)  # a unit given ready-made may not be an FMU
         step = (fixed_step_s(md) if md is not None else None) or self.step_s
         if step is not None and step < h:

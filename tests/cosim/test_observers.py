@@ -8,29 +8,34 @@ import pytest
 
 from cosim.master import Master, System
 from cosim.observers import InterfaceEnergy, RideMetrics, crest_factor
+from cosim.errors import BadInput
 from cosim.units.base import UnitBase, VariableInfo
 
 
 class SineHull(UnitBase):
-    """Outputs hull.* as sines of time (s); hull.z sits on a static offset of 0.05 m."""
+    """Outputs hull.* as sines of time (s): bounce acceleration 3 sin(wt) (as its velocity
+    -3/w cos(wt)), pitch acceleration 0.5 cos(wt) (rate 0.5/w sin(wt)); hull.z sits on a
+    static offset of 0.05 m, the pitch on 0.02 rad."""
+
+    W = 2 * math.pi
 
     def __init__(self):
         self.name = "chassis"
         self._t = 0.0
 
     def variables(self):
-        return {n: VariableInfo(n, "output", "Real") for n in ("hull.az", "hull.z", "hull.pitch_acc", "hull.pitch")}
+        return {n: VariableInfo(n, "output", "Real") for n in ("hull.vz", "hull.z", "hull.pitch_rate", "hull.pitch")}
 
     def set(self, values):
         pass
 
     def get(self, names):
-        w = 2 * math.pi
+        w, t = self.W, self._t
         vals = {
-            "hull.az": 3.0 * math.sin(w * self._t),
-            "hull.z": 0.05 + 0.01 * math.sin(w * self._t),
-            "hull.pitch_acc": 0.5 * math.cos(w * self._t),
-            "hull.pitch": 0.02 + 0.001 * math.sin(2 * w * self._t),
+            "hull.vz": -3.0 / w * math.cos(w * t),
+            "hull.z": 0.05 + 0.01 * math.sin(w * t),
+            "hull.pitch_rate": 0.5 / w * math.sin(w * t),
+            "hull.pitch": 0.02 + 0.001 * math.sin(2 * w * t),
         }
         return [vals[n] for n in names]
 
@@ -38,17 +43,54 @@ class SineHull(UnitBase):
         self._t = t + h
 
 
-def test_ride_metrics_of_sines():
-    ride = RideMetrics(unit="chassis", t_start_s=1.0, t_end_s=3.0)
-    r = Master(System(units=[SineHull()]), macro_step=1e-3, observers=[ride]).run(4.0)
+def _sine_run(h: float, **kw):
+    ride = RideMetrics(unit="chassis", t_start_s=1.0, t_end_s=3.0, **kw)
+    r = Master(System(units=[SineHull()]), macro_step=h, observers=[ride]).run(4.0)
     assert r.ok
-    s = ride.summary()
+    return ride.summary()
+
+
+def test_ride_metrics_of_sines():
+    """Against the closed form: the crest factor of a whole-period sine is sqrt(2), EF of four
+    is 8; the bounce acceleration's 5 ms interval means peak at 3 sinc(pi f dt) cos(pi f dt)
+    (the grid's intervals straddle the crest); BD from the value at the window start."""
+    s = _sine_run(1e-3)
     for k in ("CF_BA", "CF_BD", "CF_AA", "CF_PA"):
         assert s[k] == pytest.approx(math.sqrt(2), rel=2e-3), k
     assert s["EF"] == pytest.approx(8.0, rel=4e-3)
     assert s["window_s"] == [pytest.approx(1.0), pytest.approx(3.0)]
+    assert s["samples"] == 400 and s["sample_interval_s"] == 5e-3 and s["interpolated_points"] == 0
     assert s["bounce_reference_m"] == pytest.approx(0.05, abs=1e-9)
-    assert s["peak_bounce_acc"] == pytest.approx(3.0, rel=1e-6)
+    x = math.pi * 1.0 * 5e-3
+    assert s["peak_bounce_acc"] == pytest.approx(3.0 * math.sin(x) / x * math.cos(x), rel=1e-9)
+
+
+def test_ride_metrics_do_not_depend_on_the_communication_step():
+    """The same signals run at 1 ms and 2.5 ms give the same samples (the grid points are
+    communication points: equal to rounding); at 3 ms (not dividing 5 ms) the grid points
+    are interpolated between rows and agree to the interpolation error of a 3 ms chord."""
+    a, b, c = _sine_run(1e-3), _sine_run(2.5e-3), _sine_run(3e-3)
+    for k in ("EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA", "peak_bounce_acc"):
+        assert b[k] == pytest.approx(a[k], rel=1e-9), k
+        assert c[k] == pytest.approx(a[k], rel=2e-3), k
+    # grid points j * 5 ms, j = 200..600: rows every 3 ms fall on those with j a multiple of 3 (134)
+    assert c["interpolated_points"] == 401 - 134 and b["interpolated_points"] == 0
+
+
+def test_ride_metrics_of_a_series_equal_the_observer():
+    """ride_metrics_of_series on the rows an observer saw gives the observer's numbers."""
+    from cosim.observers import MemoryRecorder
+    from cosim.observers.ride import ride_metrics_of_series
+
+    ride = RideMetrics(unit="chassis", t_start_s=0.5, sample_interval_s=2e-3)
+    rec = MemoryRecorder()
+    Master(System(units=[SineHull()]), macro_step=1e-3, observers=[ride, rec]).run(2.0)
+    f = rec.frame()
+    got = ride_metrics_of_series(f["time"], f["chassis.hull.vz"], f["chassis.hull.pitch_rate"], f["chassis.hull.z"],
+                                 f["chassis.hull.pitch"], sample_interval_s=2e-3, window_s=(0.5, None))
+    assert got == ride.summary()
+    with pytest.raises(BadInput, match="sample_interval_s"):
+        RideMetrics(sample_interval_s=0.0)
 
 
 def test_crest_factor_helper():
