@@ -1,8 +1,9 @@
 """How coarse the steps can be: EF, crest factors and breakdowns of a scenario across settings.
 
-Each setting is ``algorithm/extrapolation@macro_step[:chassis_step[:fmu_step]]`` (s; the
-chassis step defaults to the scenario's physics_step_s, capped at the macro step; the
-FMU step to one FMU step per macro step). Every setting runs the whole scenario through
+Each setting is ``algorithm[option=value,...]/extrapolation@macro_step[:chassis_step[:fmu_step]]``
+(s; the options are the algorithm's spec fields, e.g. ``adaptive[tolerance=0.02,max_step_s=5e-3]``,
+whose macro step is the base tick; the chassis step defaults to the scenario's
+physics_step_s, capped at the macro step; the FMU step to one FMU step per macro step). Every setting runs the whole scenario through
 cosim.run.run_scenario (no output files) and is compared with the first setting, the
 reference (give the finest converged one first; or, with --richardson, the first-order
 extrapolation of the first two, the same coupling at h and 2 h):
@@ -13,7 +14,8 @@ extrapolation of the first two, the same coupling at h and 2 h):
   same stops (start times within 0.1 s);
 - ``worst_deviation``: the largest relative deviation among EF, the four CFs and the
   time at the stops; ``within`` whether it is <= --tolerance (default 0.02);
-- wall time of the master (``wall_time_s``, a single run each: a study, not a timing).
+- wall time of the master (``wall_time_s``, a single run each: a study, not a timing), the
+  communication steps taken (``steps``) and, for the adaptive algorithm, the rejected ones.
 
 Prints JSON (--reference-from reuses the reference run of an earlier output). Usage:
 
@@ -39,25 +41,38 @@ METRICS = ("EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA")
 
 
 def parse_setting(text: str) -> dict:
-    """'alg/extrap@macro[:chassis[:fmu]]' -> dict (steps in s, None where not given)."""
+    """'alg[key=value,...]/extrap@macro[:chassis[:fmu]]' -> dict (steps in s, None where not
+    given; the bracket holds the algorithm's options, values as YAML)."""
+    import yaml
+
     try:
         coupling, _, steps = text.partition("@")
-        alg, _, extrap = coupling.partition("/")
+        alg, _, extrap = coupling.rpartition("/")
+        options: dict = {}
+        if "[" in alg:
+            alg, _, opts = alg.partition("[")
+            if not opts.endswith("]"):
+                raise ValueError
+            for kv in opts[:-1].split(","):
+                k, eq, v = kv.partition("=")
+                if not eq or not k.strip():
+                    raise ValueError
+                options[k.strip()] = yaml.safe_load(v)
         parts = [float(x) if x else None for x in steps.split(":")]
         macro = parts[0]
         chassis = parts[1] if len(parts) > 1 else None
         fmu = parts[2] if len(parts) > 2 else None
         if not alg or not extrap or macro is None or len(parts) > 3:
             raise ValueError
-    except ValueError:
-        raise SystemExit(f"--settings {text!r}: write algorithm/extrapolation@macro[:chassis[:fmu]], "
-                         "e.g. gauss-seidel/constant@5e-4:2.5e-4") from None
-    return {"label": text, "algorithm": alg, "extrapolation": extrap, "macro_step_s": macro,
+    except (ValueError, yaml.YAMLError):
+        raise SystemExit(f"--settings {text!r}: write algorithm[option=value,...]/extrapolation@macro[:chassis[:fmu]], "
+                         "e.g. gauss-seidel/constant@5e-4:2.5e-4 or adaptive[tolerance=0.02]/linear@2.5e-4") from None
+    return {"label": text, "algorithm": alg, "options": options, "extrapolation": extrap, "macro_step_s": macro,
             "chassis_step_s": chassis, "fmu_step_s": fmu}
 
 
 def _overrides(sc, s: dict) -> dict:
-    over = {"master.algorithm": {"type": s["algorithm"]}, "master.extrapolation": s["extrapolation"],
+    over = {"master.algorithm": {"type": s["algorithm"], **s["options"]}, "master.extrapolation": s["extrapolation"],
             "master.macro_step_s": s["macro_step_s"]}
     chassis = s["chassis_step_s"]
     if chassis is None:
@@ -74,7 +89,8 @@ def _run(sc, s: dict) -> dict:
 
     t0 = time.perf_counter()
     summ = run_scenario(sc.with_overrides(_overrides(sc, s)), None, plots=False)
-    out = {k: s[k] for k in ("label", "algorithm", "extrapolation", "macro_step_s", "chassis_step_s", "fmu_step_s")}
+    out = {k: s[k] for k in ("label", "algorithm", "options", "extrapolation", "macro_step_s", "chassis_step_s",
+                             "fmu_step_s")}
     out.update({k: getattr(summ, k) for k in METRICS})
     out["status"] = summ.status
     out["episodes"] = [(e["cylinder"], e["stop"], round(e["start_s"], 4)) for e in summ.breakdown_episodes]
@@ -82,6 +98,10 @@ def _run(sc, s: dict) -> dict:
     out["stop_contacts"] = len(summ.breakdowns)
     out["wall_time_s"] = summ.wall_time_s
     out["total_s"] = time.perf_counter() - t0
+    out["steps"] = summ.steps
+    state = summ.master.get("algorithm_state") or {}
+    out["rejected_steps"] = state.get("rejected")
+    out["ride_sample_s"] = summ.ride_sample_s
     return out
 
 
@@ -154,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         runs.extend(prev["runs"][:keep])
     for s in settings:
         runs.append(_run(sc, s))
-        print(json.dumps({k: runs[-1][k] for k in ("label", "EF", "status", "wall_time_s")}), file=sys.stderr)
+        print(json.dumps({k: runs[-1][k] for k in ("label", "EF", "status", "wall_time_s", "steps")}), file=sys.stderr)
     ref = _richardson(runs[0], runs[1]) if args.richardson else runs[0]
     for r in runs:
         _compare(r, ref, args.tolerance)

@@ -284,7 +284,7 @@ def run_scenario(
         ride = RideMetrics(unit=res.chassis, t_start_s=w0, t_end_s=w1,
                            sample_interval_s=scenario.outputs.ride_sample_s) if res.chassis else None
         stops = _end_stop_columns(variables)
-        breaks = Breakdowns(columns=stops) if stops else None
+        breaks = Breakdowns(columns=stops, sample_interval_s=scenario.outputs.ride_sample_s) if stops else None
         energy = InterfaceEnergy()
         watch = DivergenceWatch(unit=res.chassis)
         signs = PortSignCheck.for_units(scenario, asm.units)

@@ -99,6 +99,7 @@ class Adaptive(Algorithm):
     receiver: str | None = None
     jacobian: str = "ports"
     perturbation: float = 1e-6
+    law_rate: str = "extrapolated"
     name = "adaptive"
     variable_step = True
     spec: ClassVar[type[AlgorithmSpec]]
@@ -140,6 +141,8 @@ class Adaptive(Algorithm):
                       "0 < min_change < 1 < max_change")
         if not (self.i_gain > 0 and self.p_gain >= 0):
             raise bad("i_gain", f"{self.i_gain!r} must be > 0 (and p_gain >= 0)")
+        if self.law_rate not in ("extrapolated", "predicted"):
+            raise bad("law_rate", f"{self.law_rate!r} must be 'extrapolated' or 'predicted'")
         if self.coupling == "linear-implicit":
             self._li = LinearImplicit(receiver=self.receiver, jacobian=self.jacobian, perturbation=self.perturbation,
                                       max_refinements=0, refine_rel_tol=self.tolerance,
@@ -230,15 +233,17 @@ class Adaptive(Algorithm):
         cur = [core.sample(u) for u in range(nu)]
         nxt_m = m
         tokens = [core.save_state(u) for u in range(nu)] if self.rollback else None
+        retry = False
         try:
             while True:
                 hh = m * tick
-                new, eps = self._trial(core, cur, t, hh)
+                new, eps = self._trial(core, cur, t, hh, retry)
                 if eps <= 1.0 or not self.rollback or m <= floor:
                     break
                 for u in range(nu):
                     core.restore_state(u, tokens[u])
                 self.rejected += 1
+                retry = True
                 f = min(0.5, max(self.min_change, self.safety * eps ** -self.i_gain))
                 m = max(floor, min(m - 1, int(m * f)))
         finally:
@@ -270,12 +275,14 @@ class Adaptive(Algorithm):
         self._eps_prev = max(eps, 1e-10) if math.isfinite(eps) else 1.0
         self._m[2] = max(lo, min(hi, int(m * f)))
 
-    def _trial(self, core: "Core", cur: list[list[Any]], t: float, hh: float) -> tuple[list[list[Any]], float]:
-        """Step every unit over [t, t + hh] from outputs cur; (outputs at t + hh, misfit eps or 0)."""
+    def _trial(self, core: "Core", cur: list[list[Any]], t: float, hh: float,
+               retry: bool) -> tuple[list[list[Any]], float]:
+        """Step every unit over [t, t + hh] from outputs cur (retry: after a rejection, the law
+        re-probed and predicted); (outputs at t + hh, error estimate eps)."""
         r = self._r
         if self._li is not None:
             self._li.prepare(self.max_step_s, self._h_prev or hh)
-            new, miss = self._li.trial(core, cur, t, hh, refresh=False)
+            new, miss = self._li.trial(core, cur, t, hh, refresh=retry, predict=retry or self.law_rate == "predicted")
             # what the receiver applied over the step (recorder, energy ports see it)
             core.record_inputs(r, core.units[r].applied_inputs(self._r_in))
             return new, (miss if self.error == "misfit" else self._energy_error(core, cur, new, hh))
@@ -314,6 +321,7 @@ class Adaptive(Algorithm):
         d = {"name": self.name, "coupling": self.coupling, "error": self.error, "tolerance": self.tolerance,
              "abs_tolerance": self.abs_tolerance, "min_step_s": self.min_step_s, "max_step_s": self.max_step_s,
              "initial_step_s": self.initial_step_s, "rollback": self.rollback, "receiver": self.receiver,
+             "law_rate": self.law_rate,
              "steps": self.steps, "rejected": self.rejected, "forced": self.forced,
              "smallest_step_s": self.smallest_s, "largest_step_s": self.largest_s}
         if self._li is not None:
@@ -354,6 +362,10 @@ class AdaptiveSpec(AlgorithmSpec):
                                                "Jacobian (see linear-implicit)")
     perturbation: float = Field(Adaptive.perturbation, gt=0, le=1e-2, description="linear-implicit coupling: probe "
                                 "size relative to max(|y|, 1) in SI")
+    law_rate: Literal["extrapolated", "predicted"] = Field(
+        Adaptive.law_rate, description="linear-implicit coupling: the law's rate (the providers' own drift over the "
+        "step) extrapolated from their last two samples, the Jacobian re-probed only when the step length changes "
+        "(a rejected step is retried predicted and re-probed), or predicted every step by a rolled-back provider step")
 
     variable_step: ClassVar[bool] = True
 

@@ -241,18 +241,19 @@ class LinearImplicit(Algorithm):
         self._dt = sample_spacing_s
 
     def trial(self, core: "Core", cur: list[list[Any]], t: float, hh: float, *,
-              refresh: bool) -> tuple[list[list[Any]], float]:
+              refresh: bool, predict: bool = True) -> tuple[list[list[Any]], float]:
         """One law step of every unit over [t, t + hh] from outputs ``cur`` (one list per unit),
         nothing split, published or rolled back: the receiver under the providers' linearised
         law, then each provider on the receiver's new outputs (sub-steps as :func:`step_on`).
-        Returns the outputs at t + hh and the law's misfit (:meth:`_defect`: 1 = at
-        refine_rel_tol |force| + refine_abs_tol)."""
-        return self._attempt(core, cur, t, hh, 1, refresh, True)
+        refresh: re-probe the Jacobian; predict: the law's rate from a rolled-back provider
+        step (else extrapolated, :meth:`_law`). Returns the outputs at t + hh and the law's
+        misfit (:meth:`_defect`: 1 = at refine_rel_tol |force| + refine_abs_tol)."""
+        return self._attempt(core, cur, t, hh, 1, refresh, True, predict)
 
     def _attempt(self, core: "Core", cur: list[list[Any]], t: float, hh: float, depth: int,
-                 refresh: bool, measure: bool) -> tuple[list[list[Any]], float]:
+                 refresh: bool, measure: bool, predict: bool = True) -> tuple[list[list[Any]], float]:
         r = self._r
-        law, parts = self._law(core, cur, t, hh, depth, refresh)
+        law, parts = self._law(core, cur, t, hh, depth, refresh, predict)
         held = core.inputs_from(r, cur, correction=True)
         core.set_inputs(r, held)
         core.units[r].set_input_law(law)
@@ -313,8 +314,14 @@ class LinearImplicit(Algorithm):
             core.free_state(p, token)
         return pred
 
-    def _law(self, core: "Core", cur: list[list[Any]], t: float, h: float, depth: int, refresh: bool):
-        """The receiver's law over [t, t + h] and, per receiver input slot, (rate, [(output, g)])."""
+    def _law(self, core: "Core", cur: list[list[Any]], t: float, h: float, depth: int, refresh: bool,
+             predict: bool = True):
+        """The receiver's law over [t, t + h] and, per receiver input slot, (rate, [(output, g)]).
+
+        predict False: where the Jacobian is still valid, the providers' outputs at t + h are
+        extrapolated linearly from their last two samples instead of predicted by a rolled-back
+        step (no provider step: the law is then the linearly extrapolated input corrected by J
+        for the receiver's departure from its own extrapolated path)."""
         r = self._r
         r_in, r_out = self._r_in, self._r_out
         y_r = cur[r]
@@ -323,7 +330,13 @@ class LinearImplicit(Algorithm):
         for k, pr in enumerate(self._prov):
             # a Jacobian is one of the step it was probed over (through the FMU's internal
             # dynamics it depends on the step length): re-probe for a different length
-            pred = self._probe(core, k, cur, y_hat, t, h, depth, refresh or self._jac_h[k] != h)
+            stale = refresh or self._jac_h[k] != h or not self._jac[k]
+            if predict or stale or core.n_samples(pr.unit) < 2:
+                pred = self._probe(core, k, cur, y_hat, t, h, depth, stale)
+            else:
+                f = h / self._dt
+                pred = [a + f * (a - b) if isinstance(a, float) else a for a, b in zip(cur[pr.unit],
+                                                                                     core.sample(pr.unit, 1))]
             now = cur[pr.unit]
             for jr, ip, gf in pr.to_r:
                 parts[jr] = [gf * (pred[ip] - now[ip]) / h, []]

@@ -4,6 +4,12 @@ end_stop is +1 at the top stop (positive breakdown: the wheel has compressed the
 cylinder fully), -1 at the bottom stop (negative breakdown: full extension), 0 free.
 An event is one stay at a stop: which cylinder (1 = front), which stop, when it was
 entered and left (s; ``end_s`` None if still there at the end), and its duration.
+
+With ``sample_interval_s`` the flags are read on the output grid t0 + j * interval (the
+ride metric's, cosim.observers.ride): a stay starts at the first grid point with the flag
+set and ends at the first without it, so the events and the time at the stops do not
+change definition with the communication step (a grid point between two rows takes the
+flag of the row before it: the last value the unit reported). Without it, every row.
 """
 from __future__ import annotations
 
@@ -19,12 +25,17 @@ class Breakdowns(Observer):
 
     unit: the hydraulic unit's name; cylinders: cylinder numbers; pattern: variable
     name with ``{i}``; columns: instead, cylinder number -> full column name (one unit
-    per cylinder, e.g. {3: "strut3.cylinder[3].end_stop"}). ``events`` lists dicts:
+    per cylinder, e.g. {3: "strut3.cylinder[3].end_stop"}); sample_interval_s: read the
+    flags on that grid (s; None: every row). ``events`` lists dicts:
     cylinder, stop ("top"/"bottom"), value (+1/-1), start_s, end_s, duration_s.
     """
 
     def __init__(self, *, unit: str = "hydraulics", cylinders=range(1, 7), pattern: str = "cylinder[{i}].end_stop",
-                 columns: dict[int, str] | None = None) -> None:
+                 columns: dict[int, str] | None = None, sample_interval_s: float | None = None) -> None:
+        self.dt = sample_interval_s
+        self._t0 = 0.0
+        self._j = 0
+        self._prev: tuple[float, list[Any]] | None = None
         if columns is not None:
             self.cylinders = list(columns)
             self._names = [columns[i] for i in self.cylinders]
@@ -45,8 +56,28 @@ class Breakdowns(Observer):
         self._state = [0] * len(self._idx)
         self._open = [None] * len(self._idx)
         self.events = []
+        self._t0 = info.start_time_s
+        self._j = 0
+        self._prev = None
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
+        dt = self.dt
+        if dt is None:
+            self._sample(t, row)
+            return
+        tol = 1e-9 * dt
+        while True:
+            g = self._t0 + self._j * dt
+            if g > t + tol:
+                break
+            if abs(g - t) <= tol:
+                self._sample(g, row)
+            elif self._prev is not None:
+                self._sample(g, self._prev)
+            self._j += 1
+        self._prev = row
+
+    def _sample(self, t: float, row: list[Any]) -> None:
         self._t = t
         st = self._state
         for k, i in enumerate(self._idx):
