@@ -85,8 +85,8 @@ class Adaptive(Algorithm):
 
     coupling: str = "linear-implicit"
     error: str = "misfit"
-    tolerance: float = 0.05
-    abs_tolerance: float = 50.0
+    tolerance: float = 1e-3
+    abs_tolerance: float = 10.0
     min_step_s: float | None = None
     max_step_s: float = 5e-3
     initial_step_s: float | None = None
@@ -100,6 +100,7 @@ class Adaptive(Algorithm):
     jacobian: str = "ports"
     perturbation: float = 1e-6
     law_rate: str = "extrapolated"
+    refresh_every: int = 20
     name = "adaptive"
     variable_step = True
     spec: ClassVar[type[AlgorithmSpec]]
@@ -114,6 +115,8 @@ class Adaptive(Algorithm):
     _m: list[int] = field(default_factory=lambda: [1, 1, 1], repr=False)  # (min, max, next) in ticks
     _eps_prev: float = field(default=1.0, repr=False)
     _h_prev: float = field(default=0.0, repr=False)
+    _t0: float = field(default=0.0, repr=False)
+    _allowed: list[int] = field(default_factory=lambda: [1], repr=False)
     _watch: list[tuple[int, int, int, float, float]] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
@@ -141,6 +144,8 @@ class Adaptive(Algorithm):
                       "0 < min_change < 1 < max_change")
         if not (self.i_gain > 0 and self.p_gain >= 0):
             raise bad("i_gain", f"{self.i_gain!r} must be > 0 (and p_gain >= 0)")
+        if not (isinstance(self.refresh_every, int) and self.refresh_every >= 1):
+            raise bad("refresh_every", f"{self.refresh_every!r} must be an integer >= 1")
         if self.law_rate not in ("extrapolated", "predicted"):
             raise bad("law_rate", f"{self.law_rate!r} must be 'extrapolated' or 'predicted'")
         if self.coupling == "linear-implicit":
@@ -162,7 +167,13 @@ class Adaptive(Algorithm):
                         unit=u.name, capability="rollback")
 
     def check_macro_step(self, h: float) -> None:
-        """The base tick h (s) must divide the min, max and initial steps."""
+        """The base tick h (s) must divide the min, max and initial steps, min_step max_step."""
+        lo = self.min_step_s if self.min_step_s is not None else h
+        q = round(self.max_step_s / lo)
+        if q < 1 or abs(q * lo - self.max_step_s) > 1e-9 * self.max_step_s:
+            raise BadInput(f"adaptive max_step_s = {self.max_step_s!r} s must be a whole multiple of min_step_s "
+                           f"({lo!r} s): steps are min_step_s times the divisors of their ratio",
+                           field="algorithm.max_step_s")
         for f in ("min_step_s", "max_step_s", "initial_step_s"):
             v = getattr(self, f)
             if v is None:
@@ -218,34 +229,47 @@ class Adaptive(Algorithm):
         hi = round(self.max_step_s / tick)
         first = round(self.initial_step_s / tick) if self.initial_step_s is not None else lo
         self._m = [lo, hi, first]
+        self._allowed = [lo * e for e in range(1, hi // lo + 1) if (hi // lo) % e == 0]
 
     # ---------------------------------------------------------------- stepping
+    def _pick(self, k: int, want: int, k_max: int) -> int:
+        """The step in ticks from tick k: the largest allowed step (min_step times a divisor of
+        max_step / min_step) no longer than ``want`` that starts on a multiple of itself and
+        ends at or before k + k_max; k_max itself if even the smallest does not fit."""
+        best = 0
+        for d in self._allowed:
+            if d > want or d > k_max:
+                break
+            if k % d == 0:
+                best = d
+        return best or (k_max if k_max < self._allowed[0] else self._allowed[0])
+
     def do_step(self, core: "Core", n: int, t: float, h: float) -> float:
         if self._tick == 0.0:
             self._ticks(core)
+            self._t0 = t
         tick = self._tick
         lo, hi, nxt = self._m
+        k = round((t - self._t0) / tick)
         k_max = max(1, round(h / tick))
-        m = min(nxt, hi, k_max)
-        m = -(-k_max // -(-k_max // m))  # the distance to the limit in equal steps no longer than m
-        floor = min(lo, k_max)
+        m = self._pick(k, nxt, k_max)
+        first = m
         nu = core.n_units
         cur = [core.sample(u) for u in range(nu)]
-        nxt_m = m
         tokens = [core.save_state(u) for u in range(nu)] if self.rollback else None
         retry = False
         try:
             while True:
                 hh = m * tick
                 new, eps = self._trial(core, cur, t, hh, retry)
-                if eps <= 1.0 or not self.rollback or m <= floor:
+                if eps <= 1.0 or not self.rollback or m <= self._allowed[0]:
                     break
                 for u in range(nu):
                     core.restore_state(u, tokens[u])
                 self.rejected += 1
                 retry = True
                 f = min(0.5, max(self.min_change, self.safety * eps ** -self.i_gain))
-                m = max(floor, min(m - 1, int(m * f)))
+                m = self._pick(k, max(1, int(m * f)), m - 1)
         finally:
             if tokens is not None:
                 for u in range(nu):
@@ -255,7 +279,7 @@ class Adaptive(Algorithm):
         for u in range(nu):
             core.publish(u, new[u])
         core.end_macro_step(hh)
-        self._propose(m, eps, lo, hi, shrunk=m < nxt_m)
+        self._propose(m, eps, lo, hi, shrunk=m < first)
         self.steps += 1
         self._h_prev = hh
         self.smallest_s = hh if not hh >= self.smallest_s else self.smallest_s
@@ -282,7 +306,9 @@ class Adaptive(Algorithm):
         r = self._r
         if self._li is not None:
             self._li.prepare(self.max_step_s, self._h_prev or hh)
-            new, miss = self._li.trial(core, cur, t, hh, refresh=retry, predict=retry or self.law_rate == "predicted")
+            refresh = retry or self._li.jacobian_uses(hh) >= self.refresh_every
+            new, miss = self._li.trial(core, cur, t, hh, refresh=refresh,
+                                       predict=retry or self.law_rate == "predicted")
             # what the receiver applied over the step (recorder, energy ports see it)
             core.record_inputs(r, core.units[r].applied_inputs(self._r_in))
             return new, (miss if self.error == "misfit" else self._energy_error(core, cur, new, hh))
@@ -366,6 +392,8 @@ class AdaptiveSpec(AlgorithmSpec):
         Adaptive.law_rate, description="linear-implicit coupling: the law's rate (the providers' own drift over the "
         "step) extrapolated from their last two samples, the Jacobian re-probed only when the step length changes "
         "(a rejected step is retried predicted and re-probed), or predicted every step by a rolled-back provider step")
+    refresh_every: int = Field(Adaptive.refresh_every, ge=1, description="linear-implicit coupling: laws built "
+                               "with one step length's Jacobian before it is probed again (and after a rejection)")
 
     variable_step: ClassVar[bool] = True
 
@@ -385,8 +413,12 @@ class AdaptiveSpec(AlgorithmSpec):
                 out.append(((f,), f"{v:g} s must be a whole multiple of master.macro_step_s ({macro_step_s:g} s, "
                             "the base tick)"))
         lo = self.min_step_s if self.min_step_s is not None else macro_step_s
+        q = round(self.max_step_s / lo)
         if lo > self.max_step_s:
             out.append((("max_step_s",), f"{self.max_step_s:g} s is below min_step_s ({lo:g} s)"))
+        elif abs(q * lo - self.max_step_s) > 1e-9 * self.max_step_s:
+            out.append((("max_step_s",), f"{self.max_step_s:g} s must be a whole multiple of min_step_s ({lo:g} s): "
+                        "steps are min_step_s times the divisors of their ratio"))
         if self.initial_step_s is not None and not (lo <= self.initial_step_s <= self.max_step_s):
             out.append((("initial_step_s",), f"{self.initial_step_s:g} s must lie in [min_step_s, max_step_s] = "
                         f"[{lo:g}, {self.max_step_s:g}] s"))

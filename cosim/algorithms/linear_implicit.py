@@ -215,8 +215,9 @@ class LinearImplicit(Algorithm):
                            + (" (jacobian: ports keeps only same-port terms)" if self.jacobian == "full" else ""),
                            field="algorithm.jacobian")
         self._r_in, self._r_out = r_in, r_out
-        self._jac: list[dict[tuple[int, int], float]] = [{} for _ in self._prov]
-        self._jac_h: list[float] = [0.0 for _ in self._prov]
+        self._jac: list[dict[tuple[int, int], float]] = [{} for _ in self._prov]  # the law's, this step
+        # Jacobians by the step length they were probed over (s): [per provider], uses since
+        self._jacs: dict[float, list] = {}
 
     # ---------------------------------------------------------------- stepping
     def _run(self, core: "Core", u: int, cur: list[list[Any]], y_end: list[Any], t: float, hh: float,
@@ -291,9 +292,10 @@ class LinearImplicit(Algorithm):
             pred = core.read(p)
             self.probes_total += 1
             if refresh:
-                jac = self._jac[k]
+                entry = self._jacs.setdefault(h, [[{} for _ in self._prov], 0])
+                entry[1] = 0
+                jac = self._jac[k] = entry[0][k]
                 jac.clear()
-                self._jac_h[k] = h
                 for gi, group in enumerate(pr.groups):
                     core.restore_state(p, token)
                     y = list(y_hat)
@@ -330,7 +332,10 @@ class LinearImplicit(Algorithm):
         for k, pr in enumerate(self._prov):
             # a Jacobian is one of the step it was probed over (through the FMU's internal
             # dynamics it depends on the step length): re-probe for a different length
-            stale = refresh or self._jac_h[k] != h or not self._jac[k]
+            entry = self._jacs.get(h)
+            stale = refresh or entry is None or not entry[0][k]
+            if not stale:
+                self._jac[k] = entry[0][k]
             if predict or stale or core.n_samples(pr.unit) < 2:
                 pred = self._probe(core, k, cur, y_hat, t, h, depth, stale)
             else:
@@ -345,7 +350,13 @@ class LinearImplicit(Algorithm):
                 parts[jr][0] -= g * (y_hat[i] - y_r[i]) / h
                 parts[jr][1].append((i, g))
         rates = [(r_in[jr], v[0]) for jr, v in parts.items()]
+        self._jacs[h][1] += 1
         return InputLaw(terms=tuple(terms), rates=tuple(rates), t_start_s=t), parts
+
+    def jacobian_uses(self, h: float) -> int:
+        """Laws built with the Jacobian of step h (s) since it was probed (-1: none probed)."""
+        entry = self._jacs.get(h)
+        return -1 if entry is None else entry[1]
 
     def _interval(self, core: "Core", t: float, g: float, j0: int, j1: int, cur: list[list[Any]],
                   depth: int, refresh: bool) -> list[list[Any]]:
@@ -392,7 +403,7 @@ class LinearImplicit(Algorithm):
 
     def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
         r = self._r
-        refresh = n % self.refresh_every == 0 or not any(self._jac)
+        refresh = n % self.refresh_every == 0 or not self._jacs
         cur = [core.sample(u) for u in range(core.n_units)]
         self._h = self._dt = h
         g = self._granule(core, h)
