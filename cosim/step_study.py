@@ -1,7 +1,10 @@
 """The step-size study: accuracy and cost of each algorithm across macro steps.
 
 For each (algorithm, extrapolation, macro step) the scenario is run and compared with a
-reference run (default: ``iterative`` at the smallest macro step). The error is the
+reference run (default: ``iterative`` at the smallest macro step). A variable-step
+algorithm (``adaptive``) runs with the macro step as its largest step; ``mean_step_s``
+and ``rejected_steps`` say what it took. A macro step below the chassis' physics step
+shortens the physics step to it. The error is the
 normalised RMS of the hull's bounce acceleration (m/s2) and pitch acceleration (rad/s2)
 resampled onto a common grid (step H = the largest macro step of the study, from the
 start time up to the shorter run's end) as means over each grid interval:
@@ -58,7 +61,7 @@ VELOCITIES = {"chassis.hull.az": "chassis.hull.vz", "chassis.hull.pitch_acc": "c
 _SIGNAL_FLOOR = 1e-9
 STEPS_COLUMNS = ["algorithm", "extrapolation", "macro_step_s", "error", "error_BA", "error_AA", "ef",
                  "ef_deviation", "energy_residual_J", "wall_time_s", "wall_time_per_step_us", "steps",
-                 "status", "message"]
+                 "mean_step_s", "rejected_steps", "status", "message"]
 
 
 def normalised_rms_error(t_run: Sequence[float], y_run: Sequence[float], t_ref: Sequence[float],
@@ -97,10 +100,29 @@ class StudyResult:
 
 
 def _variant(scenario: Scenario, algorithm: str, extrapolation: str, h: float) -> Scenario:
-    over: dict[str, Any] = {"master.macro_step_s": h, "master.extrapolation": extrapolation}
+    """The scenario at macro step h (s) with algorithm / extrapolation (its own options kept
+    when it is the scenario's algorithm). A variable-step algorithm (adaptive) takes h as its
+    largest step, on the scenario's base tick (or h if shorter). A step below a chassis'
+    physics step shortens that to h (the chassis must divide the communication step)."""
+    from cosim.algorithms.registry import ALGORITHMS as _ALG
+
     cur = scenario.master.algorithm
-    # keep the scenario's own options when the algorithm is the same
-    over["master.algorithm"] = cur.model_dump(mode="json") if cur.type == algorithm else {"type": algorithm}
+    spec = cur.model_dump(mode="json") if cur.type == algorithm else {"type": algorithm}
+    over: dict[str, Any] = {"master.extrapolation": extrapolation}
+    if getattr(_ALG[algorithm], "variable_step", False):
+        tick = min(h, scenario.master.macro_step_s)
+        spec["max_step_s"] = h
+        for key in ("min_step_s", "initial_step_s"):
+            if spec.get(key) is not None and spec[key] > h:
+                spec[key] = None
+        over["master.macro_step_s"] = tick
+    else:
+        tick = over["master.macro_step_s"] = h
+    over["master.algorithm"] = spec
+    for u in scenario.unit_instances():
+        step = getattr(getattr(u.spec, "parameters", None), "physics_step_s", None)
+        if u.spec.rides and step is not None and tick < step - 1e-15:
+            over[f"units.{u.key}.parameters.physics_step_s"] = tick
     return scenario.with_overrides(over)
 
 
@@ -184,8 +206,11 @@ def _row(alg: str, ex: str, h: float, s: RunSummary | None, status: str, msg: st
     if s is None:
         row["steps"] = 0
         return row
+    state = s.master.get("algorithm_state") or {}
     row.update(ef=s.EF, energy_residual_J=s.energy_residual_J, wall_time_s=s.wall_time_s, steps=s.steps,
-               wall_time_per_step_us=1e6 * s.wall_time_s / s.steps if s.steps else math.nan)
+               wall_time_per_step_us=1e6 * s.wall_time_s / s.steps if s.steps else math.nan,
+               mean_step_s=s.simulated_time_s / s.steps if s.steps else math.nan,
+               rejected_steps=state.get("rejected", 0))
     if status != "ok":
         return row
     row["ef_deviation"] = s.EF - ref.EF
@@ -243,7 +268,7 @@ def write_study(result: StudyResult, out_dir: Path, *, target_error: float = 0.1
     files = {"csv": out_dir / "steps.csv", "markdown": out_dir / "steps.md", "reference": out_dir / "reference.json"}
     df.to_csv(files["csv"], index=False)
     cols = ["algorithm", "extrapolation", "macro_step_s", "error", "ef", "ef_deviation", "energy_residual_J",
-            "wall_time_s", "status"]
+            "wall_time_s", "steps", "mean_step_s", "status"]
     lines = [f"# Step-size study: {result.reference.scenario}", "",
              f"Reference: {result.reference_case['algorithm']} / {result.reference_case['extrapolation']} at "
              f"{result.reference_case['macro_step_s']:g} s (EF {_fmt(result.reference.EF)}). Error: normalised RMS of "

@@ -1,5 +1,6 @@
-"""Stepping algorithms (jacobi, gauss-seidel, iterative, linear-implicit: cosim.algorithms.registry),
-input extrapolation and the energy correction."""
+"""Stepping algorithms (jacobi, gauss-seidel, iterative, linear-implicit, adaptive:
+cosim.algorithms.registry), input extrapolation and the energy correction."""
+from cosim.algorithms.adaptive import Adaptive, AdaptiveSpec
 from cosim.algorithms.correction import EnergyCorrection, PowerPort, find_power_ports
 from cosim.algorithms.extrapolation import EXTRAPOLATIONS, extrapolation_order, mean_weights
 from cosim.algorithms.linear_implicit import LinearImplicit, LinearImplicitSpec
@@ -17,6 +18,8 @@ from cosim.algorithms.stepping import (
 
 __all__ = [
     "ALGORITHMS",
+    "Adaptive",
+    "AdaptiveSpec",
     "ALGORITHM_NAMES",
     "Algorithm",
     "AlgorithmSpec",

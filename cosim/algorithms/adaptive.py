@@ -27,6 +27,12 @@ coupling:
   with linear extrapolation, interpolated between its start and end), so any step length
   is exact for them; the receiver's held inputs are the newest samples (constant
   extrapolation; gauss-seidel refuses the others).
+law_rate (linear-implicit): the law's rate, the providers' own drift over the step,
+  ``extrapolated`` (default) from their last two samples, so the misfit below measures
+  what the law foresaw wrong (a rejected step is retried with a prediction); or
+  ``predicted`` by a rolled-back provider step every step (the linear-implicit
+  algorithm's way), which meets the providers' output at the step's end by construction:
+  the misfit then sees only the in-step mismatch and underestimates the error.
 error:
   ``misfit`` (default): the receiver's inputs against what the providers produced over
   the step, max over the inputs of |miss| / (tolerance |u| + abs_tolerance) (abs in the
@@ -37,11 +43,14 @@ error:
   ``energy``: the power ports' energy residual of the step (cosim.core.Core.port_residuals,
   ECCO: Sadjina et al. 2017, as libcosim's ecco_algorithm), RMS over the ports of
   |dE| / (abs_tolerance (J) + tolerance * E_step), E_step the energy the port carried.
-controller (PI on eps, libcosim's ECCO form): after an accepted step
-  h_next = h * clamp(safety * eps^-(i_gain + p_gain) * eps_prev^p_gain, min_change, max_change);
-  after a rejection h * clamp(safety * eps^-i_gain, min_change, 0.5) (at least halved);
-  rounded down to whole ticks within [min_step, max_step], then the distance to the next
-  limit is split into equal steps no longer than that.
+controller (PI on eps, libcosim's ECCO form): after an accepted step the proposal p
+  becomes p * clamp(safety * eps^-(i_gain + p_gain) * eps_prev^p_gain, min_change, max_change)
+  (after a rejected one, the step taken times at most 1), within [min_step, max_step];
+  a rejected step is retried at h * clamp(safety * eps^-i_gain, min_change, 0.5) (at least
+  halved). The step taken is the longest of min_step * 2^j and max_step that is no
+  longer than p nor than the master's limit: few distinct lengths, so the linear-implicit
+  law keeps one Jacobian per length (re-probed after ``refresh_every`` uses or a
+  rejection); growth therefore comes in doublings.
 rollback: False never rejects (libcosim's ECCO: eps only sets the next step), so no unit
   needs to roll back with gauss-seidel (linear-implicit still probes its providers).
 Sub-steps: with a variable step, ``core.substeps(u)`` counts sub-steps per ``max_step``
@@ -112,10 +121,9 @@ class Adaptive(Algorithm):
     _li: LinearImplicit | None = field(default=None, repr=False)
     _r: int = field(default=-1, repr=False)
     _tick: float = field(default=0.0, repr=False)
-    _m: list[int] = field(default_factory=lambda: [1, 1, 1], repr=False)  # (min, max, next) in ticks
+    _m: list = field(default_factory=lambda: [1, 1, 1.0], repr=False)  # min, max (ticks), next proposal
     _eps_prev: float = field(default=1.0, repr=False)
     _h_prev: float = field(default=0.0, repr=False)
-    _t0: float = field(default=0.0, repr=False)
     _allowed: list[int] = field(default_factory=lambda: [1], repr=False)
     _watch: list[tuple[int, int, int, float, float]] = field(default_factory=list, repr=False)
 
@@ -167,13 +175,7 @@ class Adaptive(Algorithm):
                         unit=u.name, capability="rollback")
 
     def check_macro_step(self, h: float) -> None:
-        """The base tick h (s) must divide the min, max and initial steps, min_step max_step."""
-        lo = self.min_step_s if self.min_step_s is not None else h
-        q = round(self.max_step_s / lo)
-        if q < 1 or abs(q * lo - self.max_step_s) > 1e-9 * self.max_step_s:
-            raise BadInput(f"adaptive max_step_s = {self.max_step_s!r} s must be a whole multiple of min_step_s "
-                           f"({lo!r} s): steps are min_step_s times the divisors of their ratio",
-                           field="algorithm.max_step_s")
+        """The base tick h (s) must divide the min, max and initial steps."""
         for f in ("min_step_s", "max_step_s", "initial_step_s"):
             v = getattr(self, f)
             if v is None:
@@ -228,32 +230,29 @@ class Adaptive(Algorithm):
         lo = round(self.min_step_s / tick) if self.min_step_s is not None else 1
         hi = round(self.max_step_s / tick)
         first = round(self.initial_step_s / tick) if self.initial_step_s is not None else lo
-        self._m = [lo, hi, first]
-        self._allowed = [lo * e for e in range(1, hi // lo + 1) if (hi // lo) % e == 0]
+        self._m = [lo, hi, float(first)]
+        # few distinct lengths: the linear-implicit law keeps one Jacobian per length
+        self._allowed = sorted({lo << j for j in range(64) if lo << j <= hi} | {hi})
 
     # ---------------------------------------------------------------- stepping
-    def _pick(self, k: int, want: int, k_max: int) -> int:
-        """The step in ticks from tick k: the largest allowed step (min_step times a divisor of
-        max_step / min_step) no longer than ``want`` that starts on a multiple of itself and
-        ends at or before k + k_max; k_max itself if even the smallest does not fit."""
+    def _pick(self, want: int, k_max: int) -> int:
+        """The step in ticks: the longest allowed step (min_step times a power of two, or
+        max_step) no longer than ``want`` and ending at or before the master's limit k_max
+        ticks away (k_max itself if even min_step does not fit)."""
         best = 0
         for d in self._allowed:
             if d > want or d > k_max:
                 break
-            if k % d == 0:
-                best = d
-        return best or (k_max if k_max < self._allowed[0] else self._allowed[0])
+            best = d
+        return best or min(k_max, self._allowed[0])
 
     def do_step(self, core: "Core", n: int, t: float, h: float) -> float:
         if self._tick == 0.0:
             self._ticks(core)
-            self._t0 = t
         tick = self._tick
         lo, hi, nxt = self._m
-        k = round((t - self._t0) / tick)
         k_max = max(1, round(h / tick))
-        m = self._pick(k, nxt, k_max)
-        first = m
+        m = self._pick(int(nxt + 1e-9), k_max)
         nu = core.n_units
         cur = [core.sample(u) for u in range(nu)]
         tokens = [core.save_state(u) for u in range(nu)] if self.rollback else None
@@ -269,7 +268,7 @@ class Adaptive(Algorithm):
                 self.rejected += 1
                 retry = True
                 f = min(0.5, max(self.min_change, self.safety * eps ** -self.i_gain))
-                m = self._pick(k, max(1, int(m * f)), m - 1)
+                m = self._pick(max(1, int(m * f)), m - 1)
         finally:
             if tokens is not None:
                 for u in range(nu):
@@ -279,25 +278,26 @@ class Adaptive(Algorithm):
         for u in range(nu):
             core.publish(u, new[u])
         core.end_macro_step(hh)
-        self._propose(m, eps, lo, hi, shrunk=m < first)
+        self._propose(m, eps, lo, hi, rejected=retry)
         self.steps += 1
         self._h_prev = hh
         self.smallest_s = hh if not hh >= self.smallest_s else self.smallest_s
         self.largest_s = hh if not hh <= self.largest_s else self.largest_s
         return hh
 
-    def _propose(self, m: int, eps: float, lo: int, hi: int, shrunk: bool) -> None:
-        """The next step in ticks from this step's m and eps (PI controller, module docstring;
-        shrunk: this step was rejected before, so the next does not grow)."""
+    def _propose(self, m: int, eps: float, lo: int, hi: int, rejected: bool) -> None:
+        """The next proposal (ticks, a real number) after a step of m ticks with estimate eps
+        (PI controller, module docstring): the proposal, not the step taken, is scaled, so
+        a step cut short by the master's limit or rounded down to a power of two does not
+        shrink the next; after a rejection it is m times at most 1."""
         if eps <= 0.0 or not math.isfinite(eps):
             f = self.max_change if eps <= 0.0 else self.min_change
         else:
             f = self.safety * eps ** -(self.i_gain + self.p_gain) * max(self._eps_prev, 1e-10) ** self.p_gain
             f = min(self.max_change, max(self.min_change, f))
-        if shrunk:
-            f = min(f, 1.0)
         self._eps_prev = max(eps, 1e-10) if math.isfinite(eps) else 1.0
-        self._m[2] = max(lo, min(hi, int(m * f)))
+        base = m * min(f, 1.0) if rejected else self._m[2] * f
+        self._m[2] = max(float(lo), min(float(hi), base))
 
     def _trial(self, core: "Core", cur: list[list[Any]], t: float, hh: float,
                retry: bool) -> tuple[list[list[Any]], float]:
@@ -413,12 +413,8 @@ class AdaptiveSpec(AlgorithmSpec):
                 out.append(((f,), f"{v:g} s must be a whole multiple of master.macro_step_s ({macro_step_s:g} s, "
                             "the base tick)"))
         lo = self.min_step_s if self.min_step_s is not None else macro_step_s
-        q = round(self.max_step_s / lo)
         if lo > self.max_step_s:
             out.append((("max_step_s",), f"{self.max_step_s:g} s is below min_step_s ({lo:g} s)"))
-        elif abs(q * lo - self.max_step_s) > 1e-9 * self.max_step_s:
-            out.append((("max_step_s",), f"{self.max_step_s:g} s must be a whole multiple of min_step_s ({lo:g} s): "
-                        "steps are min_step_s times the divisors of their ratio"))
         if self.initial_step_s is not None and not (lo <= self.initial_step_s <= self.max_step_s):
             out.append((("initial_step_s",), f"{self.initial_step_s:g} s must lie in [min_step_s, max_step_s] = "
                         f"[{lo:g}, {self.max_step_s:g}] s"))

@@ -8,9 +8,10 @@ import numpy as np
 from cosim.connections import connect
 from cosim.master import Master, System
 from cosim.observers import MemoryRecorder
+from cosim.units.base import UnitBase, VariableInfo
 from cosim.units.scripted import TwoMassParameters, two_mass_energy, two_mass_exact_series, two_mass_split
 
-__all__ = ["PARAMS", "build_system", "run_two_mass", "rms_error", "energy_drift", "order"]
+__all__ = ["PARAMS", "Wall", "build_system", "run_two_mass", "rms_error", "energy_drift", "order"]
 
 PARAMS = TwoMassParameters()
 
@@ -48,3 +49,33 @@ def energy_drift(frame, p: TwoMassParameters = PARAMS) -> float:
 
 def order(e_coarse: float, e_fine: float) -> float:
     return math.log2(e_coarse / e_fine)
+
+
+class Wall(UnitBase):
+    """A rigid-ish elastic wall at x = 0: force = -k max(x, 0) on the mass (N), stateless."""
+
+    can_rollback = True
+
+    def __init__(self, k: float) -> None:
+        self.name = "wall"
+        self.k = k
+        self.x = 0.0
+
+    def variables(self):
+        return {"position": VariableInfo("position", "input", "Real", "m"),
+                "force": VariableInfo("force", "output", "Real", "N")}
+
+    def set(self, values):
+        self.x = float(values.get("position", self.x))
+
+    def get(self, names):
+        return [-self.k * max(self.x, 0.0) if n == "force" else self.x for n in names]
+
+    def step(self, t, h):
+        pass
+
+    def save_state(self):
+        return self.x
+
+    def restore_state(self, s):
+        self.x = s

@@ -20,10 +20,11 @@ from cosim.connections import connect
 from cosim.errors import BadInput, CapabilityError
 from cosim.master import Master, System
 from cosim.observers import MemoryRecorder
-from cosim.units.base import InputLaw, UnitBase, VariableInfo
+from cosim.units.base import InputLaw
 from scipy.linalg import expm
 
 from cosim.units.scripted import LinearUnit, TwoMassParameters, two_mass_exact_series, two_mass_split
+from cosim_analytic import Wall
 
 # a 20 kg wheel on a 2e5 N/m spring, pushed by a stiff Maxwell element (2e7 N/m in series with
 # 5e4 N.s/m: relaxes in 2.5 ms, then acts as a damper; explicit coupling needs h < 2 m / c = 0.8 ms),
@@ -88,36 +89,6 @@ def test_more_accurate_than_gauss_seidel_at_equal_step() -> None:
     e_li = _err(_run(p, LinearImplicit(receiver="mass1"), 2e-3, t_end=4.0)[0], p)
     e_gs = _err(_run(p, "gauss-seidel", 2e-3, t_end=4.0)[0], p)
     assert e_li < 0.5 * e_gs, (e_li, e_gs)
-
-
-class Wall(UnitBase):
-    """A rigid-ish elastic wall at x = 0: force = -k max(x, 0) on the mass (N), stateless."""
-
-    can_rollback = True
-
-    def __init__(self, k: float) -> None:
-        self.name = "wall"
-        self.k = k
-        self.x = 0.0
-
-    def variables(self):
-        return {"position": VariableInfo("position", "input", "Real", "m"),
-                "force": VariableInfo("force", "output", "Real", "N")}
-
-    def set(self, values):
-        self.x = float(values.get("position", self.x))
-
-    def get(self, names):
-        return [-self.k * max(self.x, 0.0) if n == "force" else self.x for n in names]
-
-    def step(self, t, h):
-        pass
-
-    def save_state(self):
-        return self.x
-
-    def restore_state(self, s):
-        self.x = s
 
 
 def _bounce(algorithm, h: float = 1e-2, t_end: float = 0.3):
