@@ -7,7 +7,8 @@ and end beside them). Measurements:
    process per run (load, check, build, run, outputs), per track (--tracks band,chain;
    ``--set units.chassis.track=...``), numba and FMU caches warm (one unmeasured run
    first). ``real_time_factor`` = simulated time / that wall time; ``master`` the run's
-   own summary (master wall time and its real-time factor). ``plots_s``: the five PNGs of
+   own summary (master wall time and its real-time factor), ``communication_steps`` and
+   ``rejected_steps`` (a variable-step algorithm's). ``plots_s``: the five PNGs of
    one band run, timed apart.
 2. ``first_macro_step``: a new `cosim run` of a single macro step (end_time = one macro
    step): the time from starting the process to the first macro step, plus one step and
@@ -122,7 +123,9 @@ def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[
         out.append({"wall_s_median": med, "wall_s_runs": walls, "simulated_s": sim, "real_time_factor": sim / med,
                     "master_wall_s_median": statistics.median(masters),
                     "real_time_factor_master": sim / statistics.median(masters),
-                    "EF": summ.get("EF"), "stop_contacts": len(summ.get("breakdowns") or [])})
+                    "EF": summ.get("EF"), "stop_contacts": len(summ.get("breakdowns") or []),
+                    "communication_steps": summ.get("steps"),
+                    "rejected_steps": ((summ.get("master") or {}).get("algorithm_state") or {}).get("rejected")})
     return out
 
 
@@ -227,7 +230,8 @@ def _loop_once(args: argparse.Namespace, track: str) -> dict:
     return {"loop_s": grab.loop_cpu_s if args.clock == "cpu" else grab.loop_s, "wall_s": s.wall_time_s,
             "chassis_step_s": ch[0], "chassis_steps": ch[1], "fmu_do_step_s": fmu_step[0],
             "fmu_do_steps": fmu_step[1], "fmu_physics_s": phys[0], "fmu_physics_steps": phys[1],
-            "simulated_s": s.simulated_time_s}
+            "simulated_s": s.simulated_time_s, "communication_steps": s.steps,
+            "rejected_steps": (s.master.get("algorithm_state") or {}).get("rejected") or 0}
 
 
 def loop_vs_units(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:

@@ -24,7 +24,7 @@ What an algorithm may use (everything else is the master's):
 * the macro step's result: :meth:`publish` (the sample at t_n+1), :meth:`push_iterate`
   (replace it), :meth:`refresh_outputs` (feedthrough units re-read),
   :meth:`end_macro_step` (once per macro step, last; a variable-step algorithm gives the
-  step it took), :meth:`port_residuals` (each power port's energy residual and the
+  step it took), :meth:`refreshes` (a feedthrough unit), :meth:`port_residuals` (each power port's energy residual and the
   energy it carried over a step about to be published, J);
 * ``tick_s``: the master's macro step (a variable-step algorithm's base tick, s);
 * rollback: :meth:`save_state`, :meth:`restore_state`, :meth:`free_state`;
@@ -528,13 +528,18 @@ class Core:
             self._setters[u](self.inputs_from(u, outs))
             outs[u] = self._refreshed[u] = self.read(u)
 
-    def end_macro_step(self, h: float | None = None) -> None:
+    def refreshes(self, u: int) -> bool:
+        """Whether unit u is a feedthrough unit re-read by :meth:`end_macro_step`."""
+        return u in self._refresh
+
+    def end_macro_step(self, h: float | None = None, refresh: bool = True) -> None:
         """Close the macro step: feedthrough refresh, fresh flags, power ports (h: the step
-        just taken, s, when it is not the master's macro step)."""
+        just taken, s, when it is not the master's macro step; refresh False: the algorithm
+        published the feedthrough units' outputs at their end inputs already)."""
         if h is not None:
             self._h = h
         fresh = self._fresh
-        if self._refresh:
+        if self._refresh and refresh:
             self.refresh_outputs([hs[0] for hs in self._hist])
             for u in self._refresh:
                 self._hist[u][0] = self._refreshed[u]

@@ -18,12 +18,14 @@ units:
       # stop contacts on the crossing need a finer step than the chassis' 1 ms default
       physics_step_s: 2.5e-4
 master:
-  # measured by bench/bench_steps.py on the trapezoid (6 s, reference gauss-seidel/linear
-  # at 0.25 ms): gauss-seidel/constant at 0.5 ms is within 3.7 % (normalised RMS of bounce
-  # and pitch acceleration) at 150 us per step; at 1 ms 24 %; jacobi/constant at 0.5 ms 13 %
+  # Against the converged run (gauss-seidel/constant at 62.5 us, EF 86.85), measured by
+  # `bench/bench_settings.py` (README "Converged physics"): EF +0.5 %, the crest factors
+  # within 0.7 %, the time at the end stops -1.6 %, the same stops hit (with a 0.5 ms
+  # chassis step the stops are 4 % off).
   algorithm: gauss-seidel
   macro_step_s: 5.0e-4
   extrapolation: constant
+  feedthrough: []              # the FMU already stepped on the chassis' new outputs: nothing to re-read
   end_time_s: 25.0
 road:
   type: crts_rail
@@ -34,3 +36,4 @@ events:
   - {time_s: 0.0, mode: road}
 outputs:
   ride_window_s: [1.0, null]   # EF over the traverse, after the hull has settled (obstacle reached at ~2.2 s)
+  ride_sample_s: 5.0e-3        # EF on 5 ms interval means, whatever the communication step

@@ -19,18 +19,22 @@ units:
       # the FMU's static stroke under this chassis at rest (measured 19.0-21.4 mm per
       # cylinder with these hydraulic parameters): starts the hull quietly
       static_compression_m: 0.0195
-      # stop contacts on the crossing need a finer step than the chassis' 1 ms default
+      # stop contacts on the crossing need a finer step than the chassis' 1 ms default;
+      # also the master's base tick (below)
       physics_step_s: 2.5e-4
 connections:
   - default                  # displacement/velocity -> FMU, forces -> chassis
 master:
-  # measured by `bench/bench_steps.py --fmu-step 0` on the trapezoid (6 s, reference
-  # gauss-seidel/linear at 0.25 ms, error on 10 ms means of bounce and pitch acceleration):
-  # gauss-seidel/constant at 0.5 ms is within 3.1 %; at 1 ms 5.9 %; jacobi/constant at
-  # 0.5 ms 8.6 %. Linear extrapolation is more accurate on average but overshoots where an
-  # end stop's force jumps, which inflates EF. For 2.5 ms steps see linear-implicit (README).
-  algorithm: gauss-seidel
-  macro_step_s: 5.0e-4
+  # Against the converged run (gauss-seidel/constant at 31.25 us, EF 89.91), measured by
+  # `bench/bench_settings.py` (README "Converged physics"): EF -0.2 %, the crest factors
+  # within 0.4 %, the time at the end stops +1.9 % (one 5 ms sample is 0.2 % of it), the
+  # same stops hit, in 52,800 communication steps (5,200 more tried and rejected).
+  # Gauss-seidel at a fixed 0.5 ms is 2.1 % off in EF, at 0.25 ms (80,000 steps) 2.05 %
+  # in the time at the stops. The step grows to 1 ms on quiet road and falls to the
+  # 0.25 ms tick where a cylinder force changes by more than 5 N + 0.1 % within a step
+  # (friction reversals, end stops).
+  algorithm: {type: adaptive, coupling: gauss-seidel, max_step_s: 1.0e-3, abs_tolerance: 5.0}
+  macro_step_s: 2.5e-4         # the base tick: every step is a whole number of it
   extrapolation: constant
   energy_correction: false
   end_time_s: 20.0
@@ -44,3 +48,4 @@ events:
 outputs:
   decimation: 1
   ride_window_s: [1.0, null]   # EF over the traverse, after the hull has settled (obstacle reached at ~2.2 s)
+  ride_sample_s: 5.0e-3        # EF on 5 ms interval means, whatever the communication step

@@ -277,7 +277,7 @@ class Adaptive(Algorithm):
             self.forced += 1
         for u in range(nu):
             core.publish(u, new[u])
-        core.end_macro_step(hh)
+        core.end_macro_step(hh, refresh=False)  # the trial read every feedthrough unit at its end inputs
         self._propose(m, eps, lo, hi, rejected=retry)
         self.steps += 1
         self._h_prev = hh
@@ -308,7 +308,7 @@ class Adaptive(Algorithm):
             self._li.prepare(self.max_step_s, self._h_prev or hh)
             refresh = retry or self._li.jacobian_uses(hh) >= self.refresh_every
             new, miss = self._li.trial(core, cur, t, hh, refresh=refresh,
-                                       predict=retry or self.law_rate == "predicted")
+                                       predict=retry or self.law_rate == "predicted", outputs_at_end=self._refresh)
             # what the receiver applied over the step (recorder, energy ports see it)
             core.record_inputs(r, core.units[r].applied_inputs(self._r_in))
             return new, (miss if self.error == "misfit" else self._energy_error(core, cur, new, hh))
@@ -324,6 +324,7 @@ class Adaptive(Algorithm):
             if u != r:
                 step_on(core, u, cur, new, t, hh, substeps_for(core, u, hh, self.max_step_s))
                 new[u] = core.read(u)
+        self._refresh(core, new)
         if self.error != "misfit":
             return new, self._energy_error(core, cur, new, hh)
         worst = 0.0
@@ -333,6 +334,15 @@ class Adaptive(Algorithm):
             scale = rel * max(abs(actual), abs(held[j])) + ab
             worst = max(worst, abs(actual - held[j]) / scale if scale > 0 else math.inf)
         return new, worst
+
+    @staticmethod
+    def _refresh(core: "Core", new: list[list[Any]]) -> None:
+        """The feedthrough units' outputs at their inputs' end values, as the master's refresh
+        would give them (skipped where the providers stepped on exactly those: constant
+        extrapolation without a correction)."""
+        corr = core.correction
+        if core.has_feedthrough and (core.order > 0 or (corr is not None and corr.apply)):
+            core.refresh_outputs(new)
 
     def _energy_error(self, core: "Core", cur: list[list[Any]], new: list[list[Any]], hh: float) -> float:
         """RMS over the ports of |residual| / (abs_tolerance + tolerance * energy carried)."""

@@ -242,17 +242,20 @@ class LinearImplicit(Algorithm):
         self._dt = sample_spacing_s
 
     def trial(self, core: "Core", cur: list[list[Any]], t: float, hh: float, *,
-              refresh: bool, predict: bool = True) -> tuple[list[list[Any]], float]:
+              refresh: bool, predict: bool = True, outputs_at_end=None) -> tuple[list[list[Any]], float]:
         """One law step of every unit over [t, t + hh] from outputs ``cur`` (one list per unit),
         nothing split, published or rolled back: the receiver under the providers' linearised
         law, then each provider on the receiver's new outputs (sub-steps as :func:`step_on`).
         refresh: re-probe the Jacobian; predict: the law's rate from a rolled-back provider
         step (else extrapolated, :meth:`_law`). Returns the outputs at t + hh and the law's
-        misfit (:meth:`_defect`: 1 = at refine_rel_tol |force| + refine_abs_tol)."""
-        return self._attempt(core, cur, t, hh, 1, refresh, True, predict)
+        misfit (:meth:`_defect`: 1 = at refine_rel_tol |force| + refine_abs_tol). outputs_at_end:
+        called with the new outputs after the providers stepped, before the misfit (e.g. to
+        re-read feedthrough units at their end inputs)."""
+        return self._attempt(core, cur, t, hh, 1, refresh, True, predict, outputs_at_end)
 
     def _attempt(self, core: "Core", cur: list[list[Any]], t: float, hh: float, depth: int,
-                 refresh: bool, measure: bool, predict: bool = True) -> tuple[list[list[Any]], float]:
+                 refresh: bool, measure: bool, predict: bool = True,
+                 outputs_at_end=None) -> tuple[list[list[Any]], float]:
         r = self._r
         law, parts = self._law(core, cur, t, hh, depth, refresh, predict)
         held = core.inputs_from(r, cur, correction=True)
@@ -268,6 +271,8 @@ class LinearImplicit(Algorithm):
             if u != r:
                 self._run(core, u, cur, new[r], t, hh, depth)
                 new[u] = core.read(u)
+        if outputs_at_end is not None:
+            outputs_at_end(core, new)
         return new, (self._defect(core, cur, new, held, parts, hh) if measure else 0.0)
 
     def _predict(self, core: "Core", cur: list[list[Any]], hh: float) -> list[Any]:

@@ -11,5 +11,6 @@ set:
   units.hydraulics.parameters.pipe_length: 0.5
   units.hydraulics.parameters.gas_chamber_length: 0.085
   units.chassis.parameters.physics_step_s: 0.00025   # the chassis' own step fixed: only the coupling step varies
+  master.algorithm: gauss-seidel                      # a fixed step (the trapezoid ships an adaptive one)
 grid:
   master.macro_step_s: [0.001, 0.0005, 0.00025]
