@@ -190,7 +190,12 @@ def run_study(
                 if (alg, ex, h) == tuple(ref_case):
                     s, status, msg = ref, "ok", ""
                 else:
-                    s, status, msg = _one(_variant(scenario, alg, ex, h), units_factory, progress)
+                    try:
+                        variant = _variant(scenario, alg, ex, h)
+                    except ScenarioError as exc:  # e.g. adaptive gauss-seidel with linear extrapolation
+                        s, status, msg = None, "refused", "; ".join(p.message for p in exc.problems) or str(exc)
+                    else:
+                        s, status, msg = _one(variant, units_factory, progress)
                 row = _row(alg, ex, h, s, status, msg, ref, scenario, grid_h)
                 rows.append(row)
                 if on_row is not None:

@@ -58,7 +58,8 @@ def test_bounce_and_pitch_frequencies_match_the_analytic_ones(tmp_path: Path) ->
 
 
 def test_summary_and_files(tmp_path: Path) -> None:
-    """summary.json has the brief's keys; EF equals the crest factors recomputed from the series."""
+    """summary.json has the brief's keys; EF equals the crest factors recomputed from the series
+    on the 5 ms grid (velocity differences, displacements at the grid points)."""
     sc = scenario(road={"type": "trapezoid", "start_x_m": 0.0}, master={"end_time_s": 3.0, "macro_step_s": 1e-3})
     out = tmp_path / "run"
     s = run_scenario(sc, out, units=fake_units(sc, c=3000.0))
@@ -76,10 +77,14 @@ def test_summary_and_files(tmp_path: Path) -> None:
     def cf(x: np.ndarray) -> float:
         return float(np.max(np.abs(x)) / np.sqrt(np.mean(x * x)))
 
-    ba = df["chassis.hull.az"].to_numpy()
-    bd = (df["chassis.hull.z"] - df["chassis.hull.z"].iloc[0]).to_numpy()
-    aa = df["chassis.hull.pitch_acc"].to_numpy()
-    pa = (df["chassis.hull.pitch"] - df["chassis.hull.pitch"].iloc[0]).to_numpy()
+    # the metric's samples (cosim.observers.ride): every 5th row of the 1 ms run is a point of the
+    # 5 ms grid; accelerations the velocity differences over 5 ms, displacements from the first point
+    g = df.iloc[::5]
+    assert g["time"].iloc[1] == pytest.approx(5e-3) and d["ride_sample_s"] == 5e-3
+    ba = np.diff(g["chassis.hull.vz"].to_numpy()) / 5e-3
+    aa = np.diff(g["chassis.hull.pitch_rate"].to_numpy()) / 5e-3
+    bd = (g["chassis.hull.z"] - g["chassis.hull.z"].iloc[0]).to_numpy()[1:]
+    pa = (g["chassis.hull.pitch"] - g["chassis.hull.pitch"].iloc[0]).to_numpy()[1:]
     ef = cf(ba) ** 2 + cf(bd) ** 2 + cf(aa) ** 2 + cf(pa) ** 2
     assert d["EF"] == pytest.approx(ef, rel=1e-9)
     assert d["CF_BA"] == pytest.approx(cf(ba), rel=1e-9)

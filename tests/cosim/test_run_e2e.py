@@ -35,9 +35,11 @@ def test_trapezoid_short_run(cache: None, tmp_path: Path, capsys: pytest.Capture
     d = json.loads((out / "summary.json").read_text())
     assert d["status"] == "ok" and d["track"] == "band"
     assert d["simulated_time_s"] == pytest.approx(1.0) and d["real_time_factor"] > 0
-    h = d["master"]["macro_step_s"]
+    h = d["master"]["macro_step_s"]  # the adaptive master's base tick: every row on its grid
     df = pd.read_parquet(out / "timeseries.parquet")
-    assert len(df) == round(1.0 / h) + 1
+    assert len(df) == d["steps"] + 1 and df["time"].iloc[-1] == 1.0
+    k = df["time"] / h
+    assert (k - k.round()).abs().max() < 1e-6
     half = df[df["time"] >= 0.5 - 1e-9].iloc[0]
     dx = df["chassis.hull.x"].iloc[-1] - half["chassis.hull.x"]
     assert dx == pytest.approx(0.5 / 3.6, rel=0.02)
