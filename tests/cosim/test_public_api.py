@@ -49,7 +49,8 @@ def test_simulate_returns_the_time_series_of_the_run() -> None:
 def test_overrides_and_files(tmp_path: Path) -> None:
     sc = cosim.load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "trapezoid.yaml")
     sc = sc.with_overrides({"master.end_time_s": 0.25})
-    res = cosim.simulate(sc, units=fake_units(sc), out_dir=tmp_path / "o", set={"master.macro_step_s": 5e-4})
+    res = cosim.simulate(sc, units=fake_units(sc), out_dir=tmp_path / "o",
+                         set={"master.algorithm": "gauss-seidel", "master.macro_step_s": 5e-4})
     assert res.timeseries.index[-1] == pytest.approx(0.25) and len(res.timeseries) == 501
     assert (tmp_path / "o" / "summary.json").exists() and (tmp_path / "o" / "timeseries.parquet").exists()
 
