@@ -30,7 +30,8 @@ venv (e.g. the commit before a change: ``git archive C | tar -x -C DIR``), alter
 with this one run by run so both see the same machine load; the output then has
 ``this``, ``baseline`` and ``ratio`` (this / baseline of each median). Other options:
 --scenario (default scenarios/trapezoid.yaml), --end-time (default: the scenario's),
---set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,plots.
+--set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,plots,
+--own-scenario (each checkout runs its own copy of the scenario: its shipped settings).
 
 Usage: .venv/bin/python bench/bench_run.py [--tracks band,chain] [--repeat 3] [--baseline DIR]
 """
@@ -89,6 +90,13 @@ def _sets(args: argparse.Namespace, extra: dict[str, str]) -> list[str]:
     return out
 
 
+def _scenario(args: argparse.Namespace, code: Path) -> Path:
+    """The scenario a checkout runs: args.scenario, or with --own-scenario its own copy."""
+    if getattr(args, "own_scenario", False) and args.scenario.is_relative_to(ROOT):
+        return code / args.scenario.relative_to(ROOT)
+    return args.scenario
+
+
 def _cosim_run(code: Path, scenario: Path, sets: list[str], out_dir: Path | None = None) -> tuple[float, dict]:
     """Wall time (s) of one `cosim run` process of checkout `code` and its summary.json."""
     with tempfile.TemporaryDirectory() as d:
@@ -114,7 +122,7 @@ def _alternate(codes: list[Path], repeat: int, one) -> list[list]:
 def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:
     sets = _sets(args, {"units.chassis.track": track} | ({"master.end_time_s": str(args.end_time)} if args.end_time else {}))
     out = []
-    for runs in _alternate(codes, args.repeat, lambda code: _cosim_run(code, args.scenario, sets)):
+    for runs in _alternate(codes, args.repeat, lambda code: _cosim_run(code, _scenario(args, code), sets)):
         walls = [w for w, _ in runs]
         masters = [s["wall_time_s"] for _, s in runs]
         summ = runs[-1][1]
@@ -132,14 +140,16 @@ def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[
 def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
     from cosim.scenario import load_scenario
 
-    h = load_scenario(args.scenario).master.macro_step_s
+    h = max(load_scenario(_scenario(args, code)).master.macro_step_s for code in codes)
     for kv in args.set:
         if kv.startswith("master.macro_step_s="):
             h = float(kv.split("=", 1)[1])
     sets = _sets(args, {"master.end_time_s": repr(h)})
     out = []
-    for k, walls in enumerate(_alternate(codes, args.repeat, lambda code: _cosim_run(code, args.scenario, sets)[0])):
-        res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(args.scenario)], capture_output=True, text=True,
+    for k, walls in enumerate(_alternate(codes, args.repeat,
+                                         lambda code: _cosim_run(code, _scenario(args, code), sets)[0])):
+        res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(_scenario(args, codes[k]))],
+                             capture_output=True, text=True,
                              cwd=codes[k], env=_env(codes[k]))
         phases = json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0 else {"error": res.stderr[-1000:]}
         out.append({"wall_s_median": statistics.median(walls), "wall_s_runs": walls, "startup_phases": phases})
@@ -237,7 +247,7 @@ def _loop_once(args: argparse.Namespace, track: str) -> dict:
 def loop_vs_units(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:
     def one(code: Path) -> dict:
         cmd = [sys.executable, __file__, "--in-process-loop", "--code", str(code), "--tracks", track,
-               "--scenario", str(args.scenario), "--clock", args.clock, *_sets(args, {})]
+               "--scenario", str(_scenario(args, code)), "--clock", args.clock, *_sets(args, {})]
         if args.end_time:
             cmd += ["--end-time", str(args.end_time)]
         res = subprocess.run(cmd, capture_output=True, text=True, cwd=code, env=_env(code))
@@ -294,6 +304,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--skip", default="", help="comma list of e2e, first, loop, plots")
     ap.add_argument("--baseline", type=Path, default=None, help="another checkout, measured alternately")
+    ap.add_argument("--own-scenario", action="store_true",
+                    help="each checkout runs its own copy of the scenario (the same path inside it): its shipped "
+                    "settings, e.g. before and after a change of them")
     ap.add_argument("--clock", choices=["wall", "cpu"], default="wall",
                     help="loop_vs_units timed in wall time or in the process's CPU time (steadier on a loaded machine)")
     ap.add_argument("--code", type=Path, default=ROOT, help=argparse.SUPPRESS)  # the checkout of --in-process-loop
@@ -308,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     codes = [ROOT] + ([args.baseline.resolve()] if args.baseline else [])
     names = ["this", "baseline"][:len(codes)]
     for code in codes:  # a first build and warm caches are not part of a run's cost
-        _cosim_run(code, args.scenario, _sets(args, {"master.end_time_s": "0.01"}))
+        _cosim_run(code, _scenario(args, code), _sets(args, {"master.end_time_s": "0.01"}))
     out: dict = {k: {} for k in names}
     meta = {"scenario": str(args.scenario.relative_to(ROOT) if args.scenario.is_relative_to(ROOT) else args.scenario),
             "sets": args.set, "repeat": args.repeat, "clock_loop_vs_units": args.clock, "cpu_count": os.cpu_count(),
