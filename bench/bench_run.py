@@ -8,7 +8,8 @@ and end beside them). Measurements:
    ``--set units.chassis.track=...``), numba and FMU caches warm (one unmeasured run
    first). ``real_time_factor`` = simulated time / that wall time (``_cpu``: / the
    process's CPU time, user + system, steadier on a shared machine); ``master`` the run's
-   own summary (master wall time and its real-time factor). ``plots_s``: the five PNGs of
+   own summary (master wall time and its real-time factor), ``communication_steps`` and
+   ``rejected_steps`` (a variable-step algorithm's). ``plots_s``: the five PNGs of
    one band run, timed apart.
 2. ``first_macro_step``: a new `cosim run` of a single macro step (end_time = one macro
    step): ``to_first_step_s``, the time from the process's start (the kernel's record,
@@ -36,7 +37,8 @@ venv (e.g. the commit before a change: ``git archive C | tar -x -C DIR``), alter
 with this one run by run so both see the same machine load; the output then has
 ``this``, ``baseline`` and ``ratio`` (this / baseline of each median). Other options:
 --scenario (default scenarios/trapezoid.yaml), --end-time (default: the scenario's),
---set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,sweep,plots.
+--set KEY=VALUE (every run, e.g. master.macro_step_s=1e-3), --skip e2e,first,loop,sweep,plots,
+--own-scenario (each checkout runs its own copy of the scenario: its shipped settings).
 
 4. ``sweep_worker``: a real `dask scheduler` and `dask worker --nworkers 2 --nthreads 1`
    (new processes of the measured code), then `cosim sweep --scheduler` of --sweep-cases
@@ -103,6 +105,13 @@ def _sets(args: argparse.Namespace, extra: dict[str, str]) -> list[str]:
     return out
 
 
+def _scenario(args: argparse.Namespace, code: Path) -> Path:
+    """The scenario a checkout runs: args.scenario, or with --own-scenario its own copy."""
+    if getattr(args, "own_scenario", False) and args.scenario.is_relative_to(ROOT):
+        return code / args.scenario.relative_to(ROOT)
+    return args.scenario
+
+
 def _cosim_run(code: Path, scenario: Path, sets: list[str], out_dir: Path | None = None) -> tuple[float, dict]:
     """Wall time (s) of one `cosim run` process of checkout `code` and its summary.json."""
     with tempfile.TemporaryDirectory() as d:
@@ -133,7 +142,7 @@ def _alternate(codes: list[Path], repeat: int, one) -> list[list]:
 def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:
     sets = _sets(args, {"units.chassis.track": track} | ({"master.end_time_s": str(args.end_time)} if args.end_time else {}))
     out = []
-    for runs in _alternate(codes, args.repeat, lambda code: _cosim_run(code, args.scenario, sets)):
+    for runs in _alternate(codes, args.repeat, lambda code: _cosim_run(code, _scenario(args, code), sets)):
         walls = [w for w, _ in runs]
         masters = [s["wall_time_s"] for _, s in runs]
         cpus = [s["_cpu_s"] for _, s in runs]
@@ -145,7 +154,9 @@ def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[
                     "real_time_factor_cpu": sim / statistics.median(cpus),
                     "master_wall_s_median": statistics.median(masters),
                     "real_time_factor_master": sim / statistics.median(masters),
-                    "EF": summ.get("EF"), "stop_contacts": len(summ.get("breakdowns") or [])})
+                    "EF": summ.get("EF"), "stop_contacts": len(summ.get("breakdowns") or []),
+                    "communication_steps": summ.get("steps"),
+                    "rejected_steps": ((summ.get("master") or {}).get("algorithm_state") or {}).get("rejected")})
     return out
 
 
@@ -196,7 +207,7 @@ def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
     outputs and exiting); as this environment is and with the bytecode cache on."""
     from cosim.scenario import load_scenario
 
-    h = load_scenario(args.scenario).master.macro_step_s
+    h = max(load_scenario(_scenario(args, code)).master.macro_step_s for code in codes)
     for kv in args.set:
         if kv.startswith("master.macro_step_s="):
             h = float(kv.split("=", 1)[1])
@@ -205,16 +216,16 @@ def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
     if os.environ.get("PYTHONDONTWRITEBYTECODE"):
         variants["bytecode_cache"] = _bytecode_env
         for code in codes:  # fill the bytecode cache once, unmeasured
-            _first_step_once(code, args.scenario, sets, _bytecode_env(code))
+            _first_step_once(code, _scenario(args, code), sets, _bytecode_env(code))
     out = [{} for _ in codes]
     for name, make_env in variants.items():
-        runs = _alternate(codes, args.repeat, lambda code: _first_step_once(code, args.scenario, sets, make_env(code)))
+        runs = _alternate(codes, args.repeat, lambda code: _first_step_once(code, _scenario(args, code), sets, make_env(code)))
         for k, rs in enumerate(runs):
             out[k][name] = {key + "_median": statistics.median(r[key] for r in rs)
                             for key in ("to_first_step_s", "cpu_to_first_step_s", "process_wall_s")}
             out[k][name]["to_first_step_s_runs"] = [r["to_first_step_s"] for r in rs]
     for k, code in enumerate(codes):
-        res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(args.scenario)], capture_output=True, text=True,
+        res = subprocess.run([sys.executable, "-c", _PHASES_PROBE, str(_scenario(args, code))], capture_output=True, text=True,
                              cwd=code, env=_env(code))
         out[k]["startup_phases"] = (json.loads(res.stdout.strip().splitlines()[-1]) if res.returncode == 0
                                     else {"error": res.stderr[-1000:]})
@@ -306,13 +317,14 @@ def _loop_once(args: argparse.Namespace, track: str) -> dict:
     return {"loop_s": grab.loop_cpu_s if args.clock == "cpu" else grab.loop_s, "wall_s": s.wall_time_s,
             "chassis_step_s": ch[0], "chassis_steps": ch[1], "fmu_do_step_s": fmu_step[0],
             "fmu_do_steps": fmu_step[1], "fmu_physics_s": phys[0], "fmu_physics_steps": phys[1],
-            "simulated_s": s.simulated_time_s}
+            "simulated_s": s.simulated_time_s, "communication_steps": s.steps,
+            "rejected_steps": (s.master.get("algorithm_state") or {}).get("rejected") or 0}
 
 
 def loop_vs_units(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:
     def one(code: Path) -> dict:
         cmd = [sys.executable, __file__, "--in-process-loop", "--code", str(code), "--tracks", track,
-               "--scenario", str(args.scenario), "--clock", args.clock, *_sets(args, {})]
+               "--scenario", str(_scenario(args, code)), "--clock", args.clock, *_sets(args, {})]
         if args.end_time:
             cmd += ["--end-time", str(args.end_time)]
         res = subprocess.run(cmd, capture_output=True, text=True, cwd=code, env=_env(code))
@@ -461,6 +473,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sweep-arg", action="append", default=[], dest="sweep_args", metavar="ARG",
                     help="extra argument to `cosim sweep` (repeatable)")
     ap.add_argument("--baseline", type=Path, default=None, help="another checkout, measured alternately")
+    ap.add_argument("--own-scenario", action="store_true",
+                    help="each checkout runs its own copy of the scenario (the same path inside it): its shipped "
+                    "settings, e.g. before and after a change of them")
     ap.add_argument("--clock", choices=["wall", "cpu"], default="wall",
                     help="loop_vs_units timed in wall time or in the process's CPU time (steadier on a loaded machine)")
     ap.add_argument("--code", type=Path, default=ROOT, help=argparse.SUPPRESS)  # the checkout of --in-process-loop
@@ -475,7 +490,7 @@ def main(argv: list[str] | None = None) -> int:
     codes = [ROOT] + ([args.baseline.resolve()] if args.baseline else [])
     names = ["this", "baseline"][:len(codes)]
     for code in codes:  # a first build and warm caches are not part of a run's cost
-        _cosim_run(code, args.scenario, _sets(args, {"master.end_time_s": "0.01"}))
+        _cosim_run(code, _scenario(args, code), _sets(args, {"master.end_time_s": "0.01"}))
     out: dict = {k: {} for k in names}
     meta = {"scenario": str(args.scenario.relative_to(ROOT) if args.scenario.is_relative_to(ROOT) else args.scenario),
             "sets": args.set, "repeat": args.repeat, "clock_loop_vs_units": args.clock, "cpu_count": os.cpu_count(),

@@ -23,11 +23,14 @@ What an algorithm may use (everything else is the master's):
   :meth:`inputs_from` (a unit's inputs for given source outputs), :meth:`read`;
 * the macro step's result: :meth:`publish` (the sample at t_n+1), :meth:`push_iterate`
   (replace it), :meth:`refresh_outputs` (feedthrough units re-read),
-  :meth:`end_macro_step` (once per macro step, last);
+  :meth:`end_macro_step` (once per macro step, last; a variable-step algorithm gives the
+  step it took), :meth:`refreshes` (a feedthrough unit), :meth:`port_residuals` (each power
+  port's energy residual and the energy it carried over a step about to be published, J);
 * ``port_residuals_each_step``: set it True in ``bind`` to have the power ports' residuals
   (``energy[...]`` columns) computed at every macro step; otherwise, when nothing reads
-  them during the run (no correction applied, no per-row observer), the master computes
-  them per block of rows from the recorded columns, with the same arithmetic;
+  them during the run (no correction applied, no per-row observer, fixed step), the master
+  computes them per block of rows from the recorded columns, with the same arithmetic;
+* ``tick_s``: the master's macro step (a variable-step algorithm's base tick, s);
 * rollback: :meth:`save_state`, :meth:`restore_state`, :meth:`free_state`;
 * speed: :meth:`compile_fast` (a generated jacobi / gauss-seidel step).
 
@@ -220,6 +223,7 @@ class Core:
         self.port_residuals_each_step = False
         self._defer_ports = False
         self._cap: dict[str, Any] | None = None
+        self.tick_s = 0.0
 
     def _add_port(self, p: PowerPort, system: "System", idx: dict, out_index: list) -> None:
         fa, fvar = split_ref(p.force)
@@ -275,7 +279,7 @@ class Core:
     def start(self, h: float, passes: int = 3) -> None:
         """Initial exchange at t0: outputs -> inputs -> outputs, ``passes`` times (outputs
         with direct feedthrough then see their inputs' start values from the connections)."""
-        self._h = h
+        self._h = self.tick_s = h
         save = self._apply_correction
         self._apply_correction = False
         for _ in range(passes):
@@ -661,6 +665,20 @@ class Core:
         for d in self._dependents[source]:
             self._at_end[d] = False
 
+    def port_residuals(self, old: Sequence[Sequence[Any]], new: Sequence[Sequence[Any]],
+                       h: float) -> list[tuple[float, float]]:
+        """Per power port, for a step of h (s) from outputs ``old`` to ``new`` (one list per
+        unit) with the inputs recorded now (side-effect free, before the step is published):
+        (energy residual, J, the ``energy[<port>].step_J`` the step would give; energy the
+        port carried, h max(|P_a|, |P_b|), J)."""
+        out = []
+        inputs = self._inputs
+        for a, ja, b, ib, ia, jb, gf, of, gv, ov, sign in self._wiring:
+            p_a = inputs[a][ja] * 0.5 * (old[a][ia] + new[a][ia])
+            p_b = (inputs[b][jb] - ov) / gv * 0.5 * (gf * (old[b][ib] + new[b][ib]) + 2.0 * of)
+            out.append((sign * h * (p_a - p_b), h * max(abs(p_a), abs(p_b))))
+        return out
+
     def save_state(self, u: int) -> object:
         """Unit u's state token (the unit must roll back)."""
         return self.units[u].save_state()
@@ -685,11 +703,19 @@ class Core:
             self._setters[u](self.inputs_from(u, outs))
             outs[u] = self._refreshed[u] = self.read(u)
 
-    def end_macro_step(self) -> None:
+    def refreshes(self, u: int) -> bool:
+        """Whether unit u is a feedthrough unit re-read by :meth:`end_macro_step`."""
+        return u in self._refresh
+
+    def end_macro_step(self, h: float | None = None, refresh: bool = True) -> None:
         """Close the macro step: feedthrough refresh (of the units it can change), fresh
-        flags, power ports."""
+        flags, power ports (h: the step just taken, s, when it is not the master's macro
+        step; refresh False: the algorithm published the feedthrough units' outputs at their
+        end inputs already)."""
+        if h is not None:
+            self._h = h
         fresh = self._fresh
-        if self._refresh:
+        if self._refresh and refresh:
             at_end = self._at_end if self.skip_redundant_refresh else [False] * self.n_units
             todo = [u for u in self._refresh if not at_end[u]]
             if todo:

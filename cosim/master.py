@@ -33,7 +33,7 @@ from __future__ import annotations
 import gc
 import math
 import time as _time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -71,6 +71,8 @@ class RunResult:
     end_time_s: last communication point reached; error: the exception, if any;
     wall_time_s: the whole run (setup, initialisation, steps, observers' finish);
     loop_time_s / loop_cpu_s: the macro-step loop alone (wall / process CPU time, s).
+    With a variable-step algorithm (``algorithm.variable_step``) macro_step_s is the base
+    tick every step is a whole multiple of, and steps counts the communication steps taken.
     """
 
     status: str
@@ -121,9 +123,12 @@ class RunInfo:
     columns: list[str]
     start_time_s: float
     macro_step_s: float
-    n_steps: int
+    n_steps: int  # macro steps (variable step: ticks, the most steps the run can take)
     variables: dict[str, VariableInfo]  # "unit.variable" -> info
     ports: list[str]
+    end_time_s: float = math.nan  # the last communication point (s)
+    variable_step: bool = False  # rows come at irregular times (whole multiples of macro_step_s)
+    output_interval_s: float | None = None  # the master stops at every t0 + j * this (variable step)
 
 
 class System:
@@ -178,6 +183,17 @@ class Master:
     block_rows: rows per block handed to block observers (``observe_block``; >= 1): a
     divergence they detect stops the run at the end of the block, reported at the row
     where it happened (module docstring).
+    output_interval: s (> 0) or None; the output grid t0 + j * output_interval. A
+    variable-step algorithm never steps over its points (nor over an event's or the end
+    time), so observers get rows there (the ride metric samples on it); it must then be a
+    whole multiple of macro_step. Fixed-step algorithms land on it when it is a multiple of
+    their step.
+
+    Variable step (an algorithm with ``variable_step = True``, e.g. ``adaptive``):
+    macro_step is the base tick; time is t0 + k * macro_step from the integer tick
+    counter k; each ``do_step(core, n, t, h_max)`` may take any whole number of ticks up
+    to h_max (the distance to the next event, output grid point or the end) and returns
+    the step it took (s).
     """
 
     def __init__(
@@ -195,6 +211,7 @@ class Master:
         substeps: Mapping[str, int] | None = None,
         feedthrough: Sequence[str] | str = (),
         block_rows: int = 256,
+        output_interval: float | None = None,
     ) -> None:
         if not (isinstance(macro_step, (int, float)) and math.isfinite(macro_step) and macro_step > 0):
             raise BadInput(f"macro_step must be a positive number of seconds, got {macro_step!r}", field="macro_step")
@@ -227,6 +244,23 @@ class Master:
             if name not in system.variables:
                 raise BadInput(f"feedthrough: no unit {name!r}; units: {', '.join(system.variables)}", field="feedthrough")
         self.algorithm.check_capabilities(system)
+        self.algorithm.check_macro_step(self.h)
+        self.variable_step = bool(getattr(self.algorithm, "variable_step", False))
+        self.output_interval = None
+        self._grid_ticks = 0
+        if output_interval is not None:
+            ok = isinstance(output_interval, (int, float)) and math.isfinite(output_interval) and output_interval > 0
+            if not ok:
+                raise BadInput(f"output_interval must be a positive number of seconds, got {output_interval!r}",
+                               field="output_interval")
+            self.output_interval = float(output_interval)
+            m = round(self.output_interval / self.h)
+            if m >= 1 and abs(m * self.h - self.output_interval) <= 1e-9 * self.output_interval:
+                self._grid_ticks = int(m)
+            elif self.variable_step:
+                raise BadInput(f"output_interval {output_interval!r} s must be a whole multiple of the base tick "
+                               f"macro_step = {self.h!r} s (the variable-step master stops on every grid point)",
+                               field="output_interval")
         self.events = sorted(events, key=lambda e: e.time_s)
         self._event_targets = self._validate_events()
         self.core: Core | None = None
@@ -283,11 +317,13 @@ class Master:
         wall0 = _time.perf_counter()
         status, message, error = "completed", "", None
         n = 0
+        progress = [0, 0]  # variable step: (steps taken, ticks reached), kept if the run fails
         loop0 = loop1 = cpu0 = cpu1 = None
         core: Core | None = None
         blocks: _Blocks | None = None
         frozen = False
         row_ob = None  # a single-row observer that raised on the row last captured
+        tripped: int | None = None  # rows up to where a block observer stopped the run
         units = self.system.units
         started: list[Any] = []
         try:
@@ -317,12 +353,16 @@ class Master:
                 n_steps=n_total,
                 variables={f"{u.name}.{k}": v for u in units for k, v in self.system.variables[u.name].items()},
                 ports=[p.name for p in core.ports],
+                end_time_s=t0 + n_total * h,
+                variable_step=self.variable_step,
+                output_interval_s=self.output_interval,
             )
             for ob in self.observers:
                 ob.start(info)
             block_obs = [ob for ob in self.observers if hasattr(ob, "observe_block")]
             observers = [ob for ob in self.observers if not hasattr(ob, "observe_block")]
-            capture = core.make_capture(defer_ports=not observers) if block_obs else None
+            # deferred port columns assume the fixed step h on every row
+            capture = core.make_capture(defer_ports=not observers and not self.variable_step) if block_obs else None
             blocks = _Blocks(core, block_obs)
             if capture is not None:
                 capture(t0)
@@ -347,7 +387,26 @@ class Master:
             gc.freeze()
             frozen = True
             loop0, cpu0 = _time.perf_counter(), _time.process_time()
-            for n in range(n_total):
+            if self.variable_step:
+                def emit(step: int, t1: float) -> None:
+                    """One row at t1 after step number ``step``: captured for the block
+                    observers, handed to the single-row ones."""
+                    nonlocal k_block, row_ob
+                    if capture is not None:
+                        capture(t1)
+                        k_block += 1
+                        if k_block >= block_rows:
+                            blocks.deliver()
+                            k_block = 0
+                    if observers:
+                        row = core.row(t1)
+                        for ob in observers:
+                            row_ob = ob
+                            ob.observe(step, t1, row)
+                        row_ob = None
+
+                self._run_variable(core, events, n_total, progress, emit)
+            for n in range(0 if self.variable_step else n_total):
                 t = t0 + n * h
                 if n == compile_at and compile_fast is not None:
                     fast = compile_fast(core)
@@ -372,11 +431,12 @@ class Master:
                         row_ob = ob
                         ob.observe(n + 1, t1, row)
                     row_ob = None
-            n = n_total
+            n = progress[0] if self.variable_step else n_total
             blocks.deliver()
             loop1, cpu1 = _time.perf_counter(), _time.process_time()
         except _Tripped as exc:
             status, message, error, n = "stopped", str(exc.error), exc.error, exc.steps
+            tripped = n
         except UnitError as exc:
             status, message, error = "stopped", str(exc), exc
         except KeyboardInterrupt as exc:
@@ -387,6 +447,8 @@ class Master:
             status, message, error = "failed", f"{type(exc).__name__}: {exc}", exc
         if frozen:
             gc.unfreeze()
+        if self.variable_step and tripped is None:
+            n = progress[0]
         if blocks is not None and status != "completed":
             # the rows captured before the failure still reach the block observers; a
             # divergence among them is the earlier, and so the reported, cause
@@ -400,13 +462,22 @@ class Master:
                 blocks.deliver(without_last=late)
             except _Tripped as exc:
                 status, message, error, n = "stopped", str(exc.error), exc.error, min(n, exc.steps)
+                tripped = n
             except Exception:  # noqa: BLE001 - the first error is the one to report
                 pass
+        if self.variable_step:
+            ticks = progress[1]
+            if tripped is not None and tripped < progress[0]:
+                # a block observer stopped the run at an earlier row: the time of that row
+                at = getattr(error, "time", None)
+                ticks = round((at - t0) / h) if at is not None else ticks
+        else:
+            ticks = n
         result = RunResult(
             status=status,
             steps=n,
             start_time_s=t0,
-            end_time_s=t0 + n * h,
+            end_time_s=t0 + ticks * h,
             macro_step_s=h,
             wall_time_s=_time.perf_counter() - wall0,
             message=message,
@@ -430,6 +501,40 @@ class Master:
         if isinstance(error, (BadInput,)) and n == 0 and core is None:
             raise error
         return result
+
+    def _run_variable(self, core: Core, events: list, k_end: int, progress: list[int],
+                      emit: Callable[[int, float], None]) -> None:
+        """The variable-step loop: ticks k = 0 .. k_end; each step ends at most at the next
+        event tick, output grid point or k_end (progress: [steps, ticks], updated per step;
+        emit(step, t): the row after each step)."""
+        h, t0 = self.h, self.t0
+        do_step = self.algorithm.do_step
+        write_event = core.write_event
+        grid = self._grid_ticks
+        ev_i, n_ev = 0, len(events)
+        k = n = 0
+        while k < k_end:
+            while ev_i < n_ev and events[ev_i][0] <= k:
+                _, u, slot, value = events[ev_i]
+                write_event(u, slot, value)
+                ev_i += 1
+            limit = k_end
+            if ev_i < n_ev and events[ev_i][0] < limit:
+                limit = events[ev_i][0]
+            if grid:
+                g = (k // grid + 1) * grid
+                if g < limit:
+                    limit = g
+            taken = do_step(core, n, t0 + k * h, (limit - k) * h)
+            m = round(taken / h) if taken is not None else -1
+            if not (1 <= m <= limit - k) or abs(m * h - taken) > 1e-9 * taken:
+                raise RunFailed(f"algorithm {self.algorithm.name!r} took a step of {taken!r} s at t = "
+                                f"{t0 + k * h:.9g} s: it must be a whole number of ticks ({h:g} s) up to "
+                                f"{(limit - k) * h:.9g} s")
+            k += m
+            n += 1
+            progress[0], progress[1] = n, k
+            emit(n, t0 + k * h)
 
     def _event_step(self, e: Event) -> int:
         k = (e.time_s - self.t0) / self.h

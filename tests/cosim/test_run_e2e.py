@@ -57,7 +57,10 @@ def test_trapezoid_static_loads_and_first_wheel_on_the_barrier(cache: None, tmp_
     hp = CircuitParameters(**sc.units.hydraulics.parameters)
     g = cp.gravity_m_per_s2
     df = pd.read_parquet(out / "timeseries.parquet")
-    assert len(df) == round(5.2 / d["master"]["macro_step_s"]) + 1
+    h = d["master"]["macro_step_s"]  # the adaptive master's base tick: every row on its grid
+    assert len(df) == d["steps"] + 1 and df["time"].iloc[-1] == pytest.approx(5.2, abs=1e-12)
+    k = df["time"] / h
+    assert (k - k.round()).abs().max() < 1e-6
 
     # at rest before the track meets the barrier (its front run does at ~2.2 s)
     rest = df[(df["time"] > 0.5) & (df["time"] < 1.8)]
