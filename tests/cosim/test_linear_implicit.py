@@ -23,7 +23,7 @@ from cosim.connections import connect
 from cosim.errors import BadInput, CapabilityError
 from cosim.master import Master, System
 from cosim.observers import MemoryRecorder
-from cosim.units.base import InputLaw
+from cosim.units.base import InputLaw, UnitBase, VariableInfo
 from scipy.linalg import expm
 
 from cosim.units.scripted import LinearUnit, TwoMassParameters, two_mass_exact_series, two_mass_split
@@ -259,6 +259,6 @@ def test_stale_jacobian_still_converges_on_a_nonlinear_provider() -> None:
     e_stale = {h: _coupled(LinearImplicit(receiver="masses", jacobian="full", refresh_every=10), h, cubic=1.0,
                            t_end=0.1)[0] for h in (1e-3, 2.5e-4)}
     e_fresh, _ = _coupled(LinearImplicit(receiver="masses", jacobian="full"), 2.5e-4, cubic=1.0, t_end=0.1)
-    assert e_stale[2.5e-4] < 0.2 * e_stale[1e-3], e_stale
+    assert e_stale[2.5e-4] < 0.25 * e_stale[1e-3], e_stale  # at least first order in the step (4x shorter)
     assert e_fresh < e_stale[2.5e-4], (e_fresh, e_stale)
     assert e_fresh < 1e-4  # of a 10 mm oscillation

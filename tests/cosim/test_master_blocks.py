@@ -348,7 +348,7 @@ class _NoopRows:
 
 
 def test_shipped_trapezoid_with_the_skip_equals_the_full_refresh(monkeypatch):
-    """The shipped trapezoid (gauss-seidel, constant, the FMU's feedthrough refreshed, 0.4 s):
+    """The shipped trapezoid at gauss-seidel/constant 0.5 ms (the FMU's feedthrough refreshed, 0.4 s):
     with the redundant refresh skipped and its 7 ports computed per block, every recorded
     column, the ride metric and the ports' energy are the same bits as with the full refresh
     and the ports computed every step."""
@@ -359,7 +359,8 @@ def test_shipped_trapezoid_with_the_skip_equals_the_full_refresh(monkeypatch):
     from cosim.scenario import load_scenario
 
     sc = apply_sets(load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "trapezoid.yaml"),
-                    ["master.end_time_s=0.4", "outputs.ride_window_s=[0.0, null]"])
+                    ["master.end_time_s=0.4", "outputs.ride_window_s=[0.0, null]",
+                     "master.algorithm={type: gauss-seidel}", "master.macro_step_s=5e-4", "master.feedthrough=auto"])
     assert sc.master.algorithm.type == "gauss-seidel" and sc.master.extrapolation == "constant"
     from cosim.run import build_units
 
