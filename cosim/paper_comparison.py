@@ -68,11 +68,11 @@ def _mark(a: bool | None) -> str:
 
 
 def ef_sensitivity(data: SweepData | None, values: list[float]) -> list[str]:
-    """Markdown table: the same runs' EF as run, over the traverse only, and on 10 ms block
-    means, per barrier and parameter value (how much the metric's definition moves it)."""
+    """Markdown table: the same runs' EF as run, over the traverse only, and on a 10 ms grid
+    (instead of 5 ms), per barrier and parameter value (how much the metric's definition moves it)."""
     if data is None:
         return []
-    out = ["| case | EF as run (window) | EF over the traverse only (window) | EF of 10 ms means, as-run window |",
+    out = ["| case | EF as run (window) | EF over the traverse only (window) | EF on a 10 ms grid, as-run window |",
            "|---|---|---|---|"]
     for b in BARRIERS:
         for v in values:
@@ -87,7 +87,7 @@ def ef_sensitivity(data: SweepData | None, values: list[float]) -> list[str]:
             act = active_window(df)
             out.append(f"| {b}, {data.param.split('.')[-1]} = {v:g} | {_fmt(r['EF'])} ({w0[0]:g}-{w0[1]:g} s) | "
                        f"{_fmt(ride_ef(df, window_s=act))} ({act[0]:.2f}-{act[1]:.2f} s) | "
-                       f"{_fmt(ride_ef(df, window_s=w0, block_s=0.01))} |")
+                       f"{_fmt(ride_ef(df, window_s=w0, sample_s=0.01))} |")
     return out if len(out) > 2 else []
 
 

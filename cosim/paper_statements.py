@@ -259,7 +259,8 @@ def load_sweep_data(folder: str | Path, param: str) -> SweepData | None:
 
 
 # ---------------------------------------------------------------- per-case metrics
-RIDE_COLUMNS = ("chassis.hull.az", "chassis.hull.z", "chassis.hull.pitch_acc", "chassis.hull.pitch")
+# what the ride metric reads: bounce velocity and displacement, pitch rate and angle
+RIDE_COLUMNS = ("chassis.hull.vz", "chassis.hull.z", "chassis.hull.pitch_rate", "chassis.hull.pitch")
 _FLOW = tuple(f"hydraulics.cylinder[{i}].oil_flow" for i in range(1, 7))
 _DISP = tuple(f"chassis.cylinder[{i}].displacement" for i in range(1, 7))
 # the recorded columns case_metrics reads
@@ -314,46 +315,38 @@ def case_metrics(df: Any, *, window_s: tuple[float | None, float | None],
     return out
 
 
-def ride_metrics(df: Any, *, window_s: tuple[float, float], block_s: float | None = None) -> dict[str, float]:
-    """EF (paper 5.1) and its crest factors of a run's series over window_s = (t0, t1) (s).
+def ride_metrics(df: Any, *, window_s: tuple[float, float], sample_s: float | None = None) -> dict[str, float]:
+    """EF (paper 5.1) and its crest factors of a run's series over window_s = (t0, t1) (s),
+    with the run's own metric (cosim.observers.ride: BA and AA as the velocity changes over
+    each interval of a fixed grid, BD and PA at its points from their values at t0).
 
-    CF = max|s| / rms(s) of BA, BD, AA, PA with BD and PA from their values at t0;
-    block_s: average the signals over consecutive blocks of that length first (a coarser
-    output rate). Returns EF, CF_BA, CF_BD, CF_AA, CF_PA and peak_bounce_acc (m/s2, of the
-    signal the crest factor used).
+    df: columns time and RIDE_COLUMNS; sample_s: the grid's interval (s; default the
+    metric's 5 ms). Returns EF, CF_BA, CF_BD, CF_AA, CF_PA and peak_bounce_acc (m/s2).
     """
-    import numpy as np
+    from cosim.observers.ride import DEFAULT_SAMPLE_INTERVAL_S, ride_metrics_of_series
 
-    t = np.asarray(df["time"], dtype=float)
-    m = (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
-    sig = [np.asarray(df[c], dtype=float)[m] for c in RIDE_COLUMNS]
-    sig[1] = sig[1] - sig[1][0]
-    sig[3] = sig[3] - sig[3][0]
-    if block_s:
-        dt = float(np.median(np.diff(t[m])))
-        n = max(1, int(round(block_s / dt)))
-        k = len(sig[0]) // n
-        sig = [x[: k * n].reshape(k, n).mean(axis=1) for x in sig]
-    cfs = []
-    for x in sig:
-        rms = float(np.sqrt(np.mean(x * x)))
-        cfs.append(float(np.max(np.abs(x))) / rms if rms > 0 else math.nan)
-    return {"EF": sum(c * c for c in cfs), "CF_BA": cfs[0], "CF_BD": cfs[1], "CF_AA": cfs[2], "CF_PA": cfs[3],
-            "peak_bounce_acc": float(np.max(np.abs(sig[0]))) if len(sig[0]) else math.nan}
+    vz, z, w, pitch = (df[c] for c in RIDE_COLUMNS)
+    m = ride_metrics_of_series(df["time"], vz, w, z, pitch,
+                               sample_interval_s=sample_s or DEFAULT_SAMPLE_INTERVAL_S,
+                               window_s=(window_s[0], window_s[1]))
+    return {k: m[k] for k in ("EF", "CF_BA", "CF_BD", "CF_AA", "CF_PA", "peak_bounce_acc")}
 
 
-def ride_ef(df: Any, *, window_s: tuple[float, float], block_s: float | None = None) -> float:
-    """EF of ride_metrics (paper 5.1) over window_s (s); block_s: block means first (s)."""
-    return ride_metrics(df, window_s=window_s, block_s=block_s)["EF"]
+def ride_ef(df: Any, *, window_s: tuple[float, float], sample_s: float | None = None) -> float:
+    """EF of ride_metrics (paper 5.1) over window_s (s); sample_s: the metric's grid interval (s)."""
+    return ride_metrics(df, window_s=window_s, sample_s=sample_s)["EF"]
 
 
 def active_window(df: Any, *, settle_s: float = 1.0, fraction: float = 0.05, margin_s: float = 0.5) -> tuple[float, float]:
     """The traverse: from margin_s before the first to margin_s after the last sample
-    (after settle_s) where |bounce acceleration| exceeds ``fraction`` of its peak (s)."""
+    (after settle_s) where |bounce acceleration| (the hull.vz change over each row's
+    interval) exceeds ``fraction`` of its peak (s)."""
     import numpy as np
 
-    t = df["time"].to_numpy()
-    a = np.abs(df["chassis.hull.az"].to_numpy())
+    t = np.asarray(df["time"], dtype=float)
+    v = np.asarray(df["chassis.hull.vz"], dtype=float)
+    with np.errstate(all="ignore"):
+        a = np.concatenate(([0.0], np.abs(np.diff(v) / np.diff(t))))
     m = t >= settle_s
     hot = np.nonzero(m & (a > fraction * a[m].max()))[0]
     if len(hot) == 0:

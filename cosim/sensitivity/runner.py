@@ -12,8 +12,8 @@ it (``cosim sensitivity --runner MODULE:FUNCTION``), e.g. an analytic one in tes
 
 ``evaluation`` (how EF is computed from the same run; paper 5.1 leaves it open):
 ``window_start_s`` / ``window_end_s`` (s, default the scenario's outputs.ride_window_s) and
-``output_interval_s`` (s: the signals are averaged over blocks of this length first, as a
-coarser output rate; default none).
+``output_interval_s`` (s: the ride metric's sample grid, cosim.observers.ride: BA and AA
+as the mean accelerations over each interval; default the scenario's outputs.ride_sample_s).
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ __all__ = ["run_sensitivity_case", "EVALUATION_RANGES", "EVALUATION_KEYS"]
 EVALUATION_RANGES: dict[str, tuple[float, float, str]] = {
     "window_start_s": (0.5, 2.0, "s; reasoned: after the start transient (the hull settles within ~0.5 s) and before the first wheel meets the barrier (~2.2 s); the paper says only 'over the traverse'"),
     "window_end_s": (14.0, 20.0, "s; reasoned: from the last wheel leaving the barrier (~14 s) to the end of the 20 s run"),
-    "output_interval_s": (0.0005, 0.02, "s; reasoned: the as-run 0.5 ms samples up to 20 ms block means, the span of the output intervals of plotted AMESim / MBD results; the paper states none"),
+    "output_interval_s": (0.0005, 0.02, "s; reasoned: the ride metric's grid from 0.5 ms (the shipped step) to 20 ms means, the span of the output intervals of plotted AMESim / MBD results; the paper states none"),
 }
 EVALUATION_KEYS = tuple(EVALUATION_RANGES)
 
@@ -60,7 +60,7 @@ def run_sensitivity_case(data: dict[str, Any], out_dir: Path) -> dict[str, Any]:
     end = ev.get("window_end_s", w1 if w1 is not None else t[-1])
     if ev:
         out.update(ride_metrics(series, window_s=(float(start), float(end)),
-                                block_s=ev.get("output_interval_s")))
+                                sample_s=ev.get("output_interval_s", scenario.outputs.ride_sample_s)))
         out["ride_window_s"] = [float(start), float(end)]
         out["evaluation"] = ev
     hyd = ((data.get("units") or {}).get("hydraulics") or {}).get("parameters") or {}

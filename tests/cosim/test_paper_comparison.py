@@ -133,14 +133,17 @@ def test_ride_ef_of_sines_is_eight_and_active_window_finds_the_burst():
     from cosim.paper_comparison import active_window, ride_ef
 
     t = np.arange(0.0, 20.0 + 1e-9, 1e-3)
-    # four sines over whole periods: CF = sqrt(2) each, so EF = 4 * 2 = 8 (paper 5.1 formula)
-    df = pd.DataFrame({"time": t, "chassis.hull.az": np.sin(2 * np.pi * 1.0 * t),
-                       "chassis.hull.z": np.sin(2 * np.pi * 0.5 * t), "chassis.hull.pitch_acc": np.sin(2 * np.pi * 2.0 * t),
+    # four sines over whole periods: CF = sqrt(2) each, so EF = 4 * 2 = 8 (paper 5.1 formula);
+    # the accelerations given by their velocities (the metric takes velocity changes)
+    df = pd.DataFrame({"time": t, "chassis.hull.vz": -np.cos(2 * np.pi * 1.0 * t) / (2 * np.pi),
+                       "chassis.hull.z": np.sin(2 * np.pi * 0.5 * t),
+                       "chassis.hull.pitch_rate": -np.cos(2 * np.pi * 2.0 * t) / (4 * np.pi),
                        "chassis.hull.pitch": np.sin(2 * np.pi * 0.25 * t)})
     assert ride_ef(df, window_s=(0.0, 20.0)) == pytest.approx(8.0, rel=2e-3)
-    assert ride_ef(df, window_s=(0.0, 20.0), block_s=0.01) == pytest.approx(8.0, rel=5e-3)  # slow sines survive
+    assert ride_ef(df, window_s=(0.0, 20.0), sample_s=0.01) == pytest.approx(8.0, rel=5e-3)  # slow sines survive
     burst = df.copy()
-    burst["chassis.hull.az"] = np.where((t > 5.0) & (t < 9.0), np.sin(2 * np.pi * 3 * t), 0.0)
+    inside = (t > 5.0) & (t < 9.0)  # a 3 Hz acceleration sin(6 pi t) there, none outside
+    burst["chassis.hull.vz"] = np.where(inside, -np.cos(6 * np.pi * t) / (6 * np.pi), -1.0 / (6 * np.pi))
     t0, t1 = active_window(burst)
     assert t0 == pytest.approx(4.5, abs=0.01) and t1 == pytest.approx(9.5, abs=0.01)
     # a quiet stretch inflates CF: the burst over 19 s vs over its own 4 s, CF^2 ratio ~ 19/4

@@ -29,7 +29,7 @@ def test_the_sensitivity_runner_is_the_same_run_as_cosim_run(tmp_path):
     ref = run_scenario(scenario_from_dict(case.data), tmp_path / "ref", plots=False)
     assert ref.status == "ok"
     df = pd.read_parquet(tmp_path / "ref" / "timeseries.parquet")
-    with_ev = {**case.data, "evaluation": {"window_start_s": 0.4, "output_interval_s": 0.0005}}
+    with_ev = {**case.data, "evaluation": {"window_start_s": 0.4, "output_interval_s": data["outputs"]["ride_sample_s"]}}
     plain = run_sensitivity_case(case.data, tmp_path)
     again = run_sensitivity_case(with_ev, tmp_path)
     assert plain["EF"] == ref.EF and plain["CF_BA"] == ref.CF_BA  # the same physics, bit for bit
@@ -44,7 +44,7 @@ def test_the_sensitivity_runner_is_the_same_run_as_cosim_run(tmp_path):
     # no stop was reached at rest: every overlap is a clearance, as the FMU's end_stop flags say
     flags = df[[f"hydraulics.cylinder[{i}].end_stop" for i in range(1, 7)]].to_numpy()
     assert not flags.any() and max(plain["top_overlap_m"] + plain["bottom_overlap_m"]) < 0
-    # a coarser output interval (block means) lowers the crest factors of a noisy signal, never raises peaks
+    # a coarser metric grid (10 ms interval means, each the mean of two 5 ms ones) lowers the crest factors of a noisy signal, never raises peaks
     coarse = run_sensitivity_case({**case.data, "evaluation": {"output_interval_s": 0.01}}, tmp_path)
     assert coarse["peak_bounce_acc"] <= ref.peak_bounce_acc + 1e-15
     assert np.isfinite(coarse["EF"])
