@@ -3,7 +3,7 @@
 # trapezoid at 1 km/h. The strut FMU is the plain-C example of tests/vendor/one_strut.c
 # (its own units: mm, mm/s, kN, bar absolute, L/min; extension-positive rod displacement;
 # force positive resisting compression); build it once next to this file with
-#   python tests/vendor/vendor_fmus.py one-strut scenarios/fmus
+#   cosim fmu build --example one-strut --out scenarios/fmus
 # `cosim fmu inspect scenarios/fmus/one_strut.fmu` suggests the mapping below.
 # No strut has a tension cylinder: the chassis' tension input is held at its own start
 # value (2 x track_pretension_n, the static tension of the track).

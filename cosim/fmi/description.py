@@ -78,6 +78,12 @@ def fmu_problem(path: str | os.PathLike, *, need_binary: bool = True) -> str | N
     """
     path = Path(path)
     if not path.exists():
+        from fmus.examples import example_for_file
+
+        example = example_for_file(path)
+        if example is not None:
+            return (f"FMU file not found: {path} (the example vendor FMU of the shipped scenarios, built from C: "
+                    f"`cosim fmu build --example {example} --out {path.parent}`)")
         return f"FMU file not found: {path}"
     if path.is_dir():
         return f"{path} is a folder; give the .fmu file"

@@ -302,3 +302,23 @@ def test_pattern_connections_at_the_vendors_names_equal_the_mapped_run(strut_fmu
     for c in cols[1:]:
         scale = max(abs(v) for v in mapped.series[c])
         assert max(abs(a - b) for a, b in zip(direct.series[c], mapped.series[c])) <= 1e-9 * scale, c
+
+
+def test_the_example_fmu_is_built_by_the_cli_and_its_absence_says_how(tmp_path, capsys):
+    """`cosim check` of the shipped per-cylinder scenario without its FMU: exit 2 and the
+    command that builds it; `cosim fmu build --example one-strut` then gives an FMU that the
+    FMU checks accept (description, linux64 binary), and the scenario checks clean."""
+    import shutil
+
+    from cosim.cli import main
+    from cosim.fmi.description import fmu_problem
+
+    sc = tmp_path / "per-cylinder.yaml"
+    shutil.copy(SCENARIOS / "per-cylinder.yaml", sc)
+    assert main(["check", str(sc)]) == 2
+    err = capsys.readouterr().err
+    assert "one_strut.fmu" in err and f"cosim fmu build --example one-strut --out {tmp_path / 'fmus'}" in err
+    assert main(["fmu", "build", "--example", "one-strut", "--out", str(tmp_path / "fmus")]) == 0
+    built = tmp_path / "fmus" / "one_strut.fmu"
+    assert capsys.readouterr().out.strip() == str(built) and fmu_problem(built) is None
+    assert main(["check", str(sc)]) == 0, capsys.readouterr().err
