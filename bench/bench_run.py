@@ -167,7 +167,10 @@ def since_start():  # s since this process started (the kernel's start time, 10 
         ticks = int(f.read().rpartition(")")[2].split()[19])
     with open("/proc/uptime") as f:
         return float(f.read().split()[0]) - ticks / os.sysconf("SC_CLK_TCK")
-import cosim.core as C
+try:
+    import cosim.core as C
+except ImportError:  # an older checkout: Core lived in cosim.master
+    import cosim.master as C
 first = {}
 start = C.Core.start
 def timed_start(self, *a, **k):  # the initial exchange: the last thing before the first macro step
@@ -221,7 +224,8 @@ def first_macro_step(args: argparse.Namespace, codes: list[Path]) -> list[dict]:
     for name, make_env in variants.items():
         runs = _alternate(codes, args.repeat, lambda code: _first_step_once(code, _scenario(args, code), sets, make_env(code)))
         for k, rs in enumerate(runs):
-            out[k][name] = {key + "_median": statistics.median(r[key] for r in rs)
+            out[k][name] = {key + "_median": (statistics.median(v) if (v := [r[key] for r in rs if r[key] is not None])
+                                               else None)
                             for key in ("to_first_step_s", "cpu_to_first_step_s", "process_wall_s")}
             out[k][name]["to_first_step_s_runs"] = [r["to_first_step_s"] for r in rs]
     for k, code in enumerate(codes):
@@ -495,22 +499,46 @@ def main(argv: list[str] | None = None) -> int:
     meta = {"scenario": str(args.scenario.relative_to(ROOT) if args.scenario.is_relative_to(ROOT) else args.scenario),
             "sets": args.set, "repeat": args.repeat, "clock_loop_vs_units": args.clock, "cpu_count": os.cpu_count(),
             "codes": dict(zip(names, map(str, codes))), "load_average_1min_start": os.getloadavg()[0]}
-    if "first" not in skip:
+    errors: dict[str, str] = {}
+
+    def section(name: str, fn) -> None:
+        """Run one measurement; a failing one is reported, the others still run (and print)."""
+        if name.split(":")[0] in skip:
+            return
+        try:
+            fn()
+        except Exception as exc:  # noqa: BLE001 - keep what the other measurements found
+            errors[name] = f"{type(exc).__name__}: {exc}"[-2000:]
+        print(f"# {name} done ({time.strftime('%H:%M:%S')}, load {os.getloadavg()[0]:.1f})", file=sys.stderr, flush=True)
+
+    def first() -> None:
         for k, r in zip(names, first_macro_step(args, codes)):
             out[k]["first_macro_step"] = r
-    if "e2e" not in skip:
-        for t in tracks:
-            for k, r in zip(names, end_to_end(args, codes, t)):
-                out[k].setdefault("end_to_end", {})[t] = r
-    if "loop" not in skip:
-        for t in tracks:
-            for k, r in zip(names, loop_vs_units(args, codes, t)):
-                out[k].setdefault("loop_vs_units", {})[t] = r
-    if "sweep" not in skip:
+
+    def e2e(t: str) -> None:
+        for k, r in zip(names, end_to_end(args, codes, t)):
+            out[k].setdefault("end_to_end", {})[t] = r
+
+    def loop(t: str) -> None:
+        for k, r in zip(names, loop_vs_units(args, codes, t)):
+            out[k].setdefault("loop_vs_units", {})[t] = r
+
+    def sweep() -> None:
         for k, code in zip(names, codes):
             out[k]["sweep_worker"] = sweep_worker(args, code)
-    if "plots" not in skip:
+
+    def plots() -> None:
         out["this"]["plots_s"] = _plots(args)
+
+    section("first", first)
+    for t in tracks:
+        section(f"e2e:{t}", lambda t=t: e2e(t))
+    for t in tracks:
+        section(f"loop:{t}", lambda t=t: loop(t))
+    section("sweep", sweep)
+    section("plots", plots)
+    if errors:
+        meta["errors"] = errors
     meta["load_average_1min_end"] = os.getloadavg()[0]
     if len(codes) == 1:
         print(json.dumps(meta | out["this"], indent=2))
