@@ -80,7 +80,10 @@ t1 = time.perf_counter()
 sc = load_scenario(Path(sys.argv[1]))
 fmu = R.builtin_fmu_path()
 t2 = time.perf_counter()
-units = R.build_units(sc)
+try:
+    units = R.build_units(sc)
+except TypeError:  # an older checkout: build_units(scenario, fmu_path)
+    units = R.build_units(sc, fmu)
 t3 = time.perf_counter()
 h = units["hydraulics"]; h.setup(0.0); h.initialize()
 t4 = time.perf_counter()
@@ -307,7 +310,10 @@ def _loop_once(args: argparse.Namespace, track: str) -> dict:
         sets.append(f"master.end_time_s={args.end_time}")
     sc = apply_sets(load_scenario(args.scenario), sets)
     fmu_path = builtin_fmu_path()
-    units = build_units(sc)
+    try:
+        units = build_units(sc)
+    except TypeError:  # an older checkout: build_units(scenario, fmu_path)
+        units = build_units(sc, fmu_path)
     ch, fmu_step, phys = [0.0, 0], [0.0, 0], [0.0, 0]
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
     _timed_stepper(units["chassis"], ch, clock)
@@ -322,7 +328,7 @@ def _loop_once(args: argparse.Namespace, track: str) -> dict:
             "chassis_step_s": ch[0], "chassis_steps": ch[1], "fmu_do_step_s": fmu_step[0],
             "fmu_do_steps": fmu_step[1], "fmu_physics_s": phys[0], "fmu_physics_steps": phys[1],
             "simulated_s": s.simulated_time_s, "communication_steps": s.steps,
-            "rejected_steps": (s.master.get("algorithm_state") or {}).get("rejected") or 0}
+            "rejected_steps": ((getattr(s, "master", None) or {}).get("algorithm_state") or {}).get("rejected") or 0}
 
 
 def loop_vs_units(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:

@@ -734,6 +734,10 @@ class Core:
         hist, inputs = self._hist, self._inputs
         corr = self.correction
         apply = self._apply_correction
+        with np.errstate(all="ignore"):  # a diverging run: inf and NaN as the per-step floats give them
+            self._update_ports_in(h, hist, inputs, corr, apply)
+
+    def _update_ports_in(self, h: float, hist: list, inputs: list, corr: Any, apply: bool) -> None:
         for k, (a, ja, b, ib, ia, jb, gf, of, gv, ov, sign) in enumerate(self._wiring):
             ha, hb = hist[a], hist[b]
             v_new, v_old = ha[0][ia], ha[1][ia]
@@ -741,8 +745,7 @@ class Core:
             f_old = gf * hb[1][ib] + of
             f_used = inputs[a][ja]
             v_used = (inputs[b][jb] - ov) / gv
-            with np.errstate(all="ignore"):  # a diverging run: inf and NaN as the per-step floats give them
-                r = sign * h * (f_used * 0.5 * (v_old + v_new) - v_used * 0.5 * (f_old + f_new))
+            r = sign * h * (f_used * 0.5 * (v_old + v_new) - v_used * 0.5 * (f_old + f_new))
             self._port_step[k] = r
             total = self._port_total[k] + r
             self._port_total[k] = total
