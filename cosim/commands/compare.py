@@ -8,6 +8,13 @@ disagree, which run shows it), merged into the document. --slack: the chamber sw
 the chain track, judged for the slack-track statement (breakdown_110). --fit-set: a
 configuration's fit set (docs/paper-fit-set.yaml): its statements are scored apart from
 the held-out rest.
+
+`cosim compare --run PLAN.yaml [--results DIR] [--resume]` runs the plan's sweeps first
+(cosim.sweep.plan: the three paper sweeps, the slack run and the checks, all at once on one
+dask cluster, each into DIR/<sweep stem>, checks into DIR/checks/<stem>), then writes the
+document from them, with the plan's notes and checks:
+`cosim compare --run scenarios/sweeps/paper-comparison.yaml` regenerates
+docs/paper-comparison.md.
 """
 from __future__ import annotations
 
@@ -43,6 +50,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--notes", type=Path, default=None, help="YAML: statement key -> explanation; 'preamble' key too")
     p.add_argument("--check", action="append", default=[], metavar="TITLE=DIR",
                    help="a check sweep's folder shown as a table (runs that show why we disagree); repeatable")
+    p.add_argument("--run", type=Path, default=None, metavar="PLAN",
+                   help="run the comparison plan's sweeps first (YAML: sweeps, checks, notes; e.g. "
+                        "scenarios/sweeps/paper-comparison.yaml), into --results")
+    p.add_argument("--resume", action="store_true", help="with --run: skip the cases already done")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="with --run: an existing Dask scheduler")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="with --run: worker processes of the local cluster (default: one per core)")
+    p.add_argument("--no-progress", action="store_true", help="with --run: no per-sweep report")
     p.set_defaults(func=run)
 
 
@@ -67,7 +82,15 @@ def run(args: argparse.Namespace) -> int:
     """Write the document; return 0 (1 if no sweep had results)."""
     from cosim.paper_comparison import generate
 
-    dirs = {k: getattr(args, k) or args.results / name for k, name in SWEEP_NAMES.items()}
+    plan_checks: dict[str, Path] = {}
+    if args.run is not None:
+        dirs, plan_checks, plan_notes = _run_plan(args)
+        if args.notes is None:
+            args.notes = plan_notes
+    elif args.resume or args.scheduler or args.workers is not None:
+        raise BadInput("--resume, --scheduler and --workers go with --run PLAN")
+    else:
+        dirs = {k: getattr(args, k) or args.results / name for k, name in SWEEP_NAMES.items()}
     if args.slack is not None:
         dirs["slack"] = args.slack
     fit_set = load_fit_set(args.fit_set) if args.fit_set is not None else None
@@ -81,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
             raise BadInput(f"--notes {args.notes}: a mapping of statement key -> text")
         notes = {str(k): str(v).strip() for k, v in loaded.items()}
     preamble = notes.pop("preamble", "")
-    checks = {}
+    checks = dict(plan_checks)
     for item in args.check:
         title, eq, folder = item.rpartition("=")  # titles may hold '=', folders rarely do
         if not eq or not title.strip() or not folder.strip():
@@ -110,3 +133,35 @@ def run(args: argparse.Namespace) -> int:
     print(f"cosim compare: {sum(v.agrees is True for v in with_data)} of {len(with_data)} statements with data "
           f"agree; wrote {path}", file=sys.stderr)
     return 0 if with_data else 1
+
+
+def _run_plan(args: argparse.Namespace) -> tuple[dict[str, Path], dict[str, Path], Path | None]:
+    """Run the plan's sweeps (module docstring); (statement sweep folders, check title ->
+    folder, the plan's notes file)."""
+    from cosim.commands.options import load_runner, writable_folder
+    from cosim.commands.sweep import DEFAULT_RUNNER
+    from cosim.sweep.plan import load_plan, plan_folders, run_plan
+
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"--workers {args.workers}: need at least 1")
+    given = [k for k in SWEEP_NAMES if getattr(args, k) is not None] + (["slack"] if args.slack else [])
+    if given or args.check:
+        raise BadInput(f"--run takes the sweeps and checks from the plan; drop {', '.join('--' + k for k in given) or '--check'}")
+    _plan, files = load_plan(args.run)
+    folders = plan_folders(files, args.results)
+    for folder in folders.values():
+        writable_folder(folder, flag="--results")
+    try:
+        outcomes = run_plan(files, folders, runner=load_runner(DEFAULT_RUNNER), scheduler=args.scheduler,
+                            workers=args.workers, resume=args.resume, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print("cosim compare --run: interrupted; the cases done are kept in each sweep's folder; continue with "
+              "--resume", file=sys.stderr)
+        raise
+    failed = {k: o.failed for k, o in outcomes.items() if o.failed}
+    for k, rows in failed.items():
+        for r in rows:
+            print(f"cosim compare --run: {k}: {r['case']}: {r['status']}", file=sys.stderr)
+    dirs = {k: folders[k] for k in ("diameter", "length", "chamber", "slack") if k in folders}
+    checks = {k[len("check:"):]: f for k, f in folders.items() if k.startswith("check:")}
+    return dirs, checks, files.get("notes")

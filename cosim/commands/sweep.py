@@ -48,9 +48,8 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the sweep named by ``args``; return the exit code."""
     from cosim.sweep.execute import run_sweep
-    from cosim.sweep.expand import expand, load_bases
+    from cosim.sweep.plan import sweep_cases, sweep_record
     from cosim.sweep.plots import plot_sweep
-    from cosim.sweep.spec import load_sweep
 
     if args.workers is not None and args.workers < 1:
         raise BadInput(f"--workers {args.workers}: need at least 1")
@@ -60,34 +59,12 @@ def run(args: argparse.Namespace) -> int:
     if args.case_plots and not default:
         raise BadInput("--case-plots: only with the default runner (a --runner writes what it writes)")
     runner = load_runner(PLOTTING_RUNNER if args.case_plots else args.runner)
-    where = str(args.sweep)
-    spec = load_sweep(args.sweep)
-    extra = parse_sets(args.overrides)
-    if extra:
-        clash = sorted(set(extra) & set(spec.swept_paths()))
-        if clash:
-            raise BadInput(f"--set {clash}: these paths are swept by {where}")
-        spec = spec.model_copy(update={"set": {**spec.set, **extra}})
-
-    bases, sources = load_bases(spec, args.sweep)
-    known = None
-    if default:
-        from cosim.sweep.runner import scenario_known_keys
-
-        known = scenario_known_keys
-    cases = expand(spec, bases, sources=sources, where=where, known_keys=known)
-    if default:
-        from cosim.sweep.runner import prepare_cases
-
-        cases = prepare_cases(cases, where=where)
+    spec, cases = sweep_cases(args.sweep, parse_sets(args.overrides), default_runner=default)
 
     out = writable_folder(args.out or Path("runs") / "sweeps" / args.sweep.stem)
     print(f"cosim sweep: {len(cases)} case(s) -> {out}", file=sys.stderr)
-    from cosim.sweep.results import code_version, git_provenance
-
     # what produced these results, written once the folder is checked (never on a refused --resume)
-    git = git_provenance(Path(__file__).resolve().parent) or "no git commit known"
-    record = {"sweep.yaml": args.sweep.read_text(encoding="utf-8"), "provenance.txt": f"{code_version()}; {git}\n"}
+    record = sweep_record(args.sweep)
     try:
         outcome = run_sweep(cases, out, swept_paths=spec.swept_paths(), runner=runner, scheduler=args.scheduler,
                             workers=args.workers, resume=args.resume, progress=not args.no_progress, record=record)

@@ -539,13 +539,12 @@ def parse_spec(text: str, *, where: str = "<sensitivity>") -> SensitivitySpec:
     """
     if len(text) > 1_000_000:
         raise ScenarioError(where, [Problem("", f"{len(text)} characters: a study file is at most 1 MB")])
-    try:
-        data = yaml.safe_load(text)
-        root = yaml.compose(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise ScenarioError(where, [Problem("", f"not valid YAML: {getattr(exc, 'problem', exc)}",
-                                            mark.line + 1 if mark is not None else None)]) from exc
+    from cosim.bounded_yaml import Yaml12Loader, load_bounded
+
+    # YAML 1.2 numbers (-1.0e9 is a number, as in scenarios); malformed, too deep or an
+    # alias bomb refused with its line before anything walks the tree
+    data = load_bounded(text, where=where)
+    root = yaml.compose(text, Loader=Yaml12Loader)
     if not isinstance(data, dict):
         raise ScenarioError(where, [Problem("", "a study file is a mapping with scenarios, parameters, outputs, stages")])
     lines: dict[tuple[Any, ...], int] = {}

@@ -187,12 +187,12 @@ class ResultStore:
     record: files written into out_dir once those checks pass (sweep.yaml, provenance.txt).
     partial: ``cases`` are a part of what the folder holds (a content-addressed store that
     several stages of a study fill): done cases not among them are kept, not refused;
-    those among them are still checked.
+    those among them are still checked. check_only: only those checks (nothing written).
     """
 
     def __init__(self, out_dir: str | Path, swept_paths: list[str], *, resume: bool,
                  cases: list[Case] | None = None, record: Mapping[str, str] | None = None,
-                 partial: bool = False) -> None:
+                 partial: bool = False, check_only: bool = False) -> None:
         self.partial = partial
         self.out_dir = Path(out_dir)
         self.columns = csv_columns(swept_paths)
@@ -221,6 +221,8 @@ class ResultStore:
                 self._check_done(kept, cases)
             self.done = {r["case"] for r in kept}
             rewrite = len(kept) != len(rows)
+        if check_only:  # the checks above only (several sweeps checked before any runs)
+            return
         self.out_dir.mkdir(parents=True, exist_ok=True)
         for name, text in (record or {}).items():
             (self.out_dir / name).write_text(text)

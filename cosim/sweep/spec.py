@@ -31,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from cosim.bounded_yaml import Yaml12Loader, load_bounded, read_text
 from cosim.errors import Problem, ScenarioError
 
-__all__ = ["SweepSpec", "load_sweep", "parse_sweep"]
+__all__ = ["SweepSpec", "load_sweep", "parse_sweep", "validate_yaml"]
 
 
 def _check_path(path: str) -> str:
@@ -147,26 +147,33 @@ def _line_of(node: yaml.Node | None, loc: tuple[Any, ...]) -> int | None:
     return line
 
 
-def parse_sweep(text: str, *, where: str = "<sweep>") -> SweepSpec:
-    """Parse sweep YAML text; raise ScenarioError naming every problem and its line.
-
-    where: the file name used in messages.
-    """
+def validate_yaml(text: str, model: type[BaseModel], *, where: str, what: str) -> Any:
+    """Parse YAML text (bounded) into ``model``; raise ScenarioError naming every problem,
+    its location and line. what: what the file must be, for a file that is not a mapping."""
     data = load_bounded(text, where=where)  # malformed, too deep or an alias bomb: refused with its line
     root = yaml.compose(text, Loader=Yaml12Loader)
     if not isinstance(data, dict):
-        raise ScenarioError(where, [Problem("", "a sweep file must be a mapping with 'scenarios' and 'grid' or 'cases'")])
+        raise ScenarioError(where, [Problem("", what)])
     try:
-        return SweepSpec.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         problems = []
         for err in exc.errors():
             loc = tuple(err["loc"])
             msg = err["msg"]
             if err["type"] == "extra_forbidden":
-                msg = f"unknown field; valid fields: {', '.join(SweepSpec.model_fields)}"
+                msg = f"unknown field; valid fields: {', '.join(model.model_fields)}"
             problems.append(Problem(".".join(str(x) for x in loc), msg, _line_of(root, loc)))
         raise ScenarioError(where, problems) from None
+
+
+def parse_sweep(text: str, *, where: str = "<sweep>") -> SweepSpec:
+    """Parse sweep YAML text; raise ScenarioError naming every problem and its line.
+
+    where: the file name used in messages.
+    """
+    return validate_yaml(text, SweepSpec, where=where,
+                         what="a sweep file must be a mapping with 'scenarios' and 'grid' or 'cases'")
 
 
 def load_sweep(path: str | Path) -> SweepSpec:

@@ -46,16 +46,23 @@ parameters:
   window_start: {range: evaluation.window_start_s}
   window_end: {range: evaluation.window_end_s}
   output_interval: {range: evaluation.output_interval_s}
+# The study's coupling: gauss-seidel at a fixed 0.5 ms (the chassis' physics step 0.5 ms on
+# the band, 0.25 ms on the chain), 2.6x (band) and 3.7x (chain) cheaper than the shipped
+# adaptive step. Against the converged trapezoid (README "Converged physics"): EF -0.11 %,
+# the crest factors within 1.2 %, the time at the end stops +3.7 % (the adaptive step: +1.85 %);
+# on the chain EF 61.4 against 61.8 with the adaptive step and 62.3 at 0.25 ms.
 outputs:
   ride:
     variants:
-      band: {units.chassis.track: band}
-      chain: {units.chassis.track: chain}
+      band: &band {units.chassis.track: band, master.algorithm: {type: gauss-seidel}, master.macro_step_s: 5.0e-4,
+                   units.chassis.parameters.physics_step_s: 5.0e-4, master.feedthrough: []}
+      chain: &chain {units.chassis.track: chain, master.algorithm: {type: gauss-seidel}, master.macro_step_s: 5.0e-4,
+                     units.chassis.parameters.physics_step_s: 2.5e-4, master.feedthrough: []}
   paper:
-    diameter: ../sweeps/pipe-diameter.yaml
-    length: ../sweeps/pipe-length.yaml
-    chamber: ../sweeps/gas-chamber-length.yaml
-    slack: {sweep: ../sweeps/gas-chamber-length.yaml, set: {units.chassis.track: chain}, values: [0.11]}
+    diameter: {sweep: ../sweeps/pipe-diameter.yaml, set: *band}
+    length: {sweep: ../sweeps/pipe-length.yaml, set: *band}
+    chamber: {sweep: ../sweeps/gas-chamber-length.yaml, set: *band}
+    slack: {sweep: ../sweeps/gas-chamber-length.yaml, set: *chain, values: [0.11]}
 stages:
   # Morris screening of all 20 on the ride (both barriers, band and chain): 4 runs per point
   - {type: morris, name: screening-ride, trajectories: 4, levels: 4, seed: 1, outputs: ["*.band.*", "*.chain.*"]}

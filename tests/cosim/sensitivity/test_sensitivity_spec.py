@@ -147,3 +147,15 @@ def test_a_fit_never_overwrites_a_scenario_it_did_not_write(tmp_path):
     assert yaml.safe_load(written[0].read_text())["params"]["x1"] == 0.25
     assert write_paper_scenarios(study, st, {"x1": 0.75}, ["d15_trapezoid"])  # its own earlier fit: replaced
     assert yaml.safe_load(mine.read_text())["params"]["x1"] == 0.75
+
+
+def test_the_shipped_study_reads_its_numbers_as_yaml_1_2():
+    """`-1.0e9` (no '+' in the exponent) is a number in a study file as in a scenario (YAML
+    1.2); PyYAML's default 1.1 resolver would hand the FMU the string '-1.0e9'."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[3] / "scenarios" / "sensitivity" / "unstated.yaml").read_text()
+    assert "-1.0e9" in text
+    spec = parse_spec(text, where="unstated.yaml")
+    law = spec.parameters["cavitation"]
+    assert law.values(law.x_of("none")) == {"units.hydraulics.parameters.cavitation_pressure": -1.0e9}
