@@ -36,6 +36,8 @@ def register(subparsers: Any) -> None:
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--resume", action="store_true", help="continue the study in --out (finished cases are kept)")
     p.add_argument("--stage", default=None, metavar="NAME", help="run the stages up to and including NAME")
+    p.add_argument("--only", default=None, metavar="NAME[,NAME]",
+                   help="run only these stages (comma list; e.g. a fit after the screening, without the stages between)")
     p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",
                    help="set a dotted scenario path on every case (YAML value), e.g. master.end_time_s=6; repeatable "
                         "(part of the study: pass the same on --resume)")
@@ -54,6 +56,9 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise BadInput(f"--workers {args.workers}: need at least 1")
     runner = load_runner(args.runner)
+    only = [n.strip() for n in args.only.split(",") if n.strip()] if args.only else None
+    if args.only is not None and not only:
+        raise BadInput(f"--only {args.only!r}: name one or more stages, comma-separated")
     spec = load_spec(args.study)
     extra = parse_sets(args.overrides)
     if extra:
@@ -73,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         print("\n".join(study.ranges_markdown()))
         return 0
     if args.dry_run:
-        rows = plan(study, until=args.stage, unique=True)
+        rows = plan(study, until=args.stage, unique=True, only=only)
         for r in rows:
             uniq = (f"; {r['unique_cases']} unique (" + ", ".join(f"{t}: {n}" for t, n in r["by_track"].items())
                     + ")") if "unique_cases" in r else ""
@@ -84,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"total: at most {sum(r['cases_at_most'] for r in rows)} cases (a run shared by stages counts in each)")
         return 0
     outcome = run_study(study, out, runner=runner, scheduler=args.scheduler, workers=args.workers,
-                        resume=args.resume, until=args.stage, progress=not args.no_progress)
+                        resume=args.resume, until=args.stage, progress=not args.no_progress, only=only)
     for f in outcome.failed:
         print(f"cosim sensitivity: failed: {f}", file=sys.stderr)
     print(f"cosim sensitivity: stages {', '.join(outcome.stages)}: {outcome.ran} case(s) run, "

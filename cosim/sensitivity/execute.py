@@ -167,12 +167,13 @@ def _tracks(datas: Sequence[Mapping[str, Any]], times: int = 1) -> dict[str, int
     return out
 
 
-def plan(study: Study, *, until: str | None = None, unique: bool = False) -> list[dict[str, Any]]:
+def plan(study: Study, *, until: str | None = None, unique: bool = False,
+         only: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """Per stage: points, runs per point, the case count's upper bound; with ``unique``
     also the unique cases of the stages whose design is known now (Morris, Sobol' with
     its parameters named) and their count per track (this validates each case)."""
     rows = []
-    for st in _stages(study, until):
+    for st in _stages(study, until, only):
         pts, per, most = _upper_bound(study, st)
         row: dict[str, Any] = {"stage": st.name, "type": st.type, "points": pts, "probes_per_point": per,
                                "cases_at_most": most}
@@ -196,18 +197,22 @@ def plan(study: Study, *, until: str | None = None, unique: bool = False) -> lis
     return rows
 
 
-def _stages(study: Study, until: str | None) -> list[Any]:
+def _stages(study: Study, until: str | None, only: Sequence[str] | None = None) -> list[Any]:
     names = [s.name for s in study.spec.stages]
     if until is not None and until not in names:
         raise BadInput(f"--stage {until!r}: the study's stages are {', '.join(names)}")
+    unknown = [n for n in (only or ()) if n not in names]
+    if unknown:
+        raise BadInput(f"--only {', '.join(unknown)}: the study's stages are {', '.join(names)}")
     stop = names.index(until) + 1 if until else len(names)
-    for st in study.spec.stages[:stop]:
+    chosen = [st for st in study.spec.stages[:stop] if only is None or st.name in only]
+    for st in chosen:
         if not isinstance(st, FitStage) and not study.probes(st.outputs):
             known = study.output_names()
             raise BadInput(f"{study.where}: stage {st.name!r}: outputs {st.outputs} match no output of this study; "
                            f"its outputs are e.g. {', '.join(known[:6])}{' ...' if len(known) > 6 else ''} "
                            "and <statement>.<metric>")
-    return list(study.spec.stages[:stop])
+    return chosen
 
 
 # ---------------------------------------------------------------- running cases
@@ -462,8 +467,9 @@ def write_paper_scenarios(study: Study, st: FitStage, point: Mapping[str, float]
 # ---------------------------------------------------------------- the whole study
 def run_study(study: Study, out: str | Path, *, runner: Callable[..., Any], client: Any = None,
               scheduler: str | None = None, workers: int | None = None, resume: bool = False,
-              until: str | None = None, progress: bool = True) -> StudyOutcome:
-    """Run the study's stages (up to ``until``) into ``out``; see the module docstring.
+              until: str | None = None, progress: bool = True, only: Sequence[str] | None = None) -> StudyOutcome:
+    """Run the study's stages (up to ``until``; only those named in ``only``, if given: a
+    Sobol' stage's ``after`` must have run before) into ``out``; see the module docstring.
 
     runner: the case runner (data, out_dir) -> summary (a module-level function);
     client: an existing dask Client, else ``scheduler`` (address) or a LocalCluster of
@@ -471,9 +477,9 @@ def run_study(study: Study, out: str | Path, *, runner: Callable[..., Any], clie
     """
     t0 = time.perf_counter()
     out = Path(out)
-    stages = _stages(study, until)
+    stages = _stages(study, until, only)
     check_folder(study, out, resume=resume)
-    total = sum(r["cases_at_most"] for r in plan(study, until=until))
+    total = sum(r["cases_at_most"] for r in plan(study, until=until, only=only))
     if total > study.spec.limits.max_cases:
         raise BadInput(f"{study.where}: the study may run up to {total} cases, above limits.max_cases = "
                        f"{study.spec.limits.max_cases}; raise the limit or shrink the design")
@@ -509,7 +515,9 @@ def _write_index(study: Study, out: Path, stages: Sequence[str]) -> None:
     lines = [f"# Sensitivity study `{study.path}`", "", study.spec.description, "",
              "| stage | type | report |", "|---|---|---|"]
     kinds = {s.name: s.type for s in study.spec.stages}
-    for s in stages:
+    # every stage with results in the folder, this run's and earlier runs' (--only, --stage)
+    have = [s.name for s in study.spec.stages if s.name in stages or (out / s.name).is_dir()]
+    for s in have:
         rep = "fit.md" if kinds[s] == "fit" else "report.md"
         lines.append(f"| {s} | {kinds[s]} | [{s}/{rep}]({s}/{rep}) |")
     lines += ["", "## Parameters", "", "| parameter | low | high | why |", "|---|---|---|---|"]

@@ -123,3 +123,28 @@ def test_a_killed_study_resumes_without_recomputing(tmp_path):
     assert len(rows) > len(done) and {r["case"] for r in rows} >= done
     assert _calls(log) - before == len(rows) - len(done)  # the finished ones were not run again
     assert (out / "screening" / "indices.csv").exists()
+
+
+def test_only_runs_the_named_stage_and_a_later_resume_keeps_the_earlier_ones(tmp_path, sens_client, monkeypatch, capsys):
+    """--only second: the first stage's cases are never run; then --resume --only first runs
+    it, the second's indices unchanged (the same design and cases), and the index lists both."""
+    log = tmp_path / "calls.log"
+    study = write_study(tmp_path, {
+        "parameters": {"x1": {"range": [0.0, 2.0], "paths": {"params.x1": {}}},
+                       "x2": {"range": [1.0, 2.5], "paths": {"params.x2": {}}}},
+        "outputs": {"ride": {}},
+        "stages": [{"type": "morris", "name": "first", "trajectories": 3, "levels": 4, "seed": 5},
+                   {"type": "morris", "name": "second", "trajectories": 3, "levels": 4, "seed": 6}]},
+        base_extra={"log_dir": str(log.parent), "sleep_s": 0.0})
+    out = tmp_path / "out"
+    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--only", "second")) == 0
+    assert not (out / "first").exists() and (out / "second" / "indices.csv").exists()
+    n_second = _calls(log)
+    second = (out / "second" / "indices.csv").read_bytes()
+    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--only", "first", "--resume")) == 0
+    assert (out / "first" / "indices.csv").exists() and (out / "second" / "indices.csv").read_bytes() == second
+    assert _calls(log) > n_second  # the first stage's own points ran now
+    index = (out / "report.md").read_text()
+    assert "[first/report.md]" in index and "[second/report.md]" in index
+    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--only", "third", "--resume")) == 2
+    assert "first, second" in capsys.readouterr().err
