@@ -348,6 +348,8 @@ def active_window(df: Any, *, settle_s: float = 1.0, fraction: float = 0.05, mar
     with np.errstate(all="ignore"):
         a = np.concatenate(([0.0], np.abs(np.diff(v) / np.diff(t))))
     m = t >= settle_s
+    if not m.any():  # a run shorter than the settling time: all of it
+        return float(t[0]), float(t[-1])
     hot = np.nonzero(m & (a > fraction * a[m].max()))[0]
     if len(hot) == 0:
         return float(t[m][0]), float(t[-1])

@@ -435,9 +435,6 @@ def write_paper_scenarios(study: Study, st: FitStage, point: Mapping[str, float]
               f"# the unstated choices inside their ranges that best meet the fit set {list(keys)}",
               f"# ({st.fit_set}). Nominal scenarios stay in scenarios/; see {st.name}/fit.md of the study.",
               "# Fitted values: " + ", ".join(f"{n}={x:.6g}" for n, x in point.items())]
-    if "output_interval_s" in ev:
-        header.append(f"# The fit judged EF on {ev['output_interval_s']:.4g} s block means, which a scenario "
-                      "cannot carry: cosim compare judges the raw samples.")
     written = []
     for b, base in study.bases.items():
         data = json.loads(json.dumps(base))
@@ -446,6 +443,8 @@ def write_paper_scenarios(study: Study, st: FitStage, point: Mapping[str, float]
         for p, v in values.items():
             if not p.startswith(EVALUATION_PREFIX):
                 set_path(data, p, v)
+        if "output_interval_s" in ev:  # the ride metric's grid
+            set_path(data, "outputs.ride_sample_s", ev["output_interval_s"])
         if "window_start_s" in ev or "window_end_s" in ev:
             w = list((data.get("outputs") or {}).get("ride_window_s") or [None, None])
             set_path(data, "outputs.ride_window_s", [ev.get("window_start_s", w[0]), ev.get("window_end_s", w[1])])
@@ -461,6 +460,15 @@ def write_paper_scenarios(study: Study, st: FitStage, point: Mapping[str, float]
         path.write_text(f"# Written by cosim sensitivity (stage {st.name}); run with cosim sweep.\n"
                         + yaml.safe_dump(spec, sort_keys=False))
         written.append(path)
+    if not study.sweeps:
+        return written
+    # the comparison plan of these sweeps: cosim compare --run <folder>/paper-comparison.yaml
+    plan = {"description": f"the paper's sweeps on the paper configuration ({st.name})",
+            "sweeps": {key: f"sweeps/{_SWEEP_FILES[key]}.yaml" for key in study.sweeps}}
+    path = folder / "paper-comparison.yaml"
+    path.write_text(f"# Written by cosim sensitivity (stage {st.name}): cosim compare --run {path.name} "
+                    f"--fit-set {st.fit_set}\n" + yaml.safe_dump(plan, sort_keys=False))
+    written.append(path)
     return written
 
 

@@ -6,7 +6,7 @@ written beside its results. A *comparison plan* (YAML, paths relative to it) nam
 sweeps `cosim compare --run` runs and reads::
 
     description: the paper's three sweeps, the slack-track run and four checks
-    sweeps:                     # statement sweeps: diameter, length, chamber (slack optional)
+    sweeps:                     # statement sweeps: diameter, length, chamber, slack (those given)
       diameter: pipe-diameter.yaml
       length: pipe-length.yaml
       chamber: gas-chamber-length.yaml
@@ -83,7 +83,7 @@ class ComparisonPlan(BaseModel):
 
     description: str = ""
     sweeps: dict[Literal["diameter", "length", "chamber", "slack"], str] = Field(
-        ..., description="statement sweeps: diameter, length, chamber (each a sweep file), slack optional")
+        ..., description="statement sweeps: diameter, length, chamber, slack (each a sweep file; those given)")
     checks: dict[str, str] = Field(default_factory=dict, description="title -> sweep file of a check")
     notes: str | None = Field(None, description="YAML of statement key -> explanation (cosim compare --notes)")
 
@@ -96,14 +96,13 @@ def load_plan(path: Path) -> tuple[ComparisonPlan, dict[str, Path]]:
     where = str(path)
     plan = validate_yaml(read_text(path, where=where), ComparisonPlan, where=where,
                          what="a comparison plan must be a mapping with 'sweeps' (and 'checks', 'notes')")
-    missing = [k for k in ("diameter", "length", "chamber") if k not in plan.sweeps]
     base = Path(path).resolve().parent
     files = {k: base / v for k, v in plan.sweeps.items()}
     files.update({f"check:{t}": base / v for t, v in plan.checks.items()})
     if plan.notes:
         files["notes"] = base / plan.notes
-    problems = [Problem(f"sweeps.{k}", "missing: the plan needs the diameter, length and chamber sweeps")
-                for k in missing]
+    problems = [] if plan.sweeps else [Problem("sweeps", "names no sweep: give diameter, length, chamber "
+                                                "(and slack), each a sweep file")]
     for key, f in files.items():
         if not f.is_file():
             field = "notes" if key == "notes" else (f"checks.{key[6:]}" if key.startswith("check:") else f"sweeps.{key}")

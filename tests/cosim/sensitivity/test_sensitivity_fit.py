@@ -51,3 +51,9 @@ def test_fit_recovers_a_planted_configuration_and_scores_the_held_out_statements
     sw = yaml.safe_load((tmp_path / "paper" / "sweeps" / "pipe-diameter.yaml").read_text())
     assert sw["scenarios"] == {"trapezoid": "../trapezoid.yaml", "step": "../step.yaml"}
     assert (tmp_path / "bases" / "trapezoid.yaml").exists()  # the nominal stays
+    # and a comparison plan of those sweeps (cosim compare --run) that loads
+    from cosim.sweep.plan import load_plan
+
+    _plan, files = load_plan(tmp_path / "paper" / "paper-comparison.yaml")
+    assert files == {"diameter": tmp_path / "paper" / "sweeps" / "pipe-diameter.yaml",
+                     "chamber": tmp_path / "paper" / "sweeps" / "gas-chamber-length.yaml"}

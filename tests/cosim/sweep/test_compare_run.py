@@ -69,7 +69,7 @@ def test_compare_run_equals_each_sweep_alone_and_keeps_the_sweep_rules(plan, tmp
 
 @pytest.mark.parametrize("edit, where", [
     (lambda p: p.update(colour="red"), "colour"),
-    (lambda p: p["sweeps"].pop("chamber"), "sweeps.chamber"),
+    (lambda p: p.update(sweeps={}), "sweeps"),
     (lambda p: p["checks"].update({"gone": "checks/none.yaml"}), "checks.gone"),
     (lambda p: p["sweeps"].update(width="dia.yaml"), "sweeps.width"),
 ])
