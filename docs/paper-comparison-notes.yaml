@@ -18,6 +18,9 @@ preamble: |
   accelerations carry 91-98 % of ours (CF_BA, CF_AA in each sweep's sweep.csv). Our
   results are set against the paper's AMESim + MBD results by the criterion in the last
   column. Every sweep and check was run on the same code (one source hash under Sources).
+  The figures' bounce-acceleration curves are the recorded `chassis.hull.az`, the mean
+  over each coupling step, not the 5 ms grid, so their peaks can exceed the metric's
+  peak_bounce_acc (trapezoid, 12 mm: 7.6 against 6.0 m/s2).
 
   **Why we mostly disagree.**
   1. *Our EF is several times the paper's everywhere* (about 70 to 290 in the three
@@ -193,8 +196,8 @@ L_sides_step: |
 breakdown_40: |
   Agrees: at L = 40 mm the trapezoid drives cylinders 3, 4 and 5 to the top stop in
   turn as the hull tips over the barrier (from 8.03 s), the 4th among them. The largest
-  bounce acceleration (12.23 s) comes at the onset of the 5th cylinder's top stop
-  (12.235 s in its results), within a few hundredths of a second of the paper's 12.21 s.
+  bounce acceleration (12.23 s) comes at the onset of the 5th cylinder's top stop (its
+  episode starts at 12.235 s), within a few hundredths of a second of the paper's 12.21 s.
 peak_acc_40: |
   The time agrees closely (see breakdown_40); the magnitude, a 5 ms mean, is about 2.4
   times the paper's 4 m/s2: our top-stop contact (stiff, damped: 2e7 N/m, 2e4 N s/m,
