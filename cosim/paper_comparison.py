@@ -92,26 +92,36 @@ def ef_sensitivity(data: SweepData | None, values: list[float]) -> list[str]:
 
 
 def run_settings(data: SweepData | None) -> str:
-    """One line on how the sweep's first case was run (from its scenario.yaml and summary.json)."""
+    """How the sweep's cases were run, per scenario (from each scenario's first case's
+    scenario.yaml and summary.json): 'trapezoid: ...; step: ...'."""
     import yaml
 
     if data is None or not data.rows:
         return ""
-    folder = data.folder / "cases" / data.rows[0]["case"]
-    try:
-        sc = yaml.safe_load((folder / "scenario.yaml").read_text())
-        summ = json.loads((folder / "summary.json").read_text())
-    except (OSError, ValueError):
-        return ""
-    m = sc.get("master", {})
-    alg = m.get("algorithm", "jacobi")
-    alg = alg.get("type", alg) if isinstance(alg, dict) else alg
-    ch = sc.get("units", {}).get("chassis", {})
-    phys = (ch.get("parameters") or {}).get("physics_step_s", "default")
-    win = summ.get("ride_window_s")
-    return (f"{alg}, macro step {m.get('macro_step_s')} s, extrapolation {m.get('extrapolation', 'constant')}, "
-            f"chassis physics step {phys} s, track {ch.get('track', 'band')}, "
-            f"end time {m.get('end_time_s')} s, EF window {win} s")
+    first: dict[str, str] = {}
+    for r in data.rows:
+        first.setdefault(r.get("scenario", ""), r["case"])
+    parts = []
+    for name, case in first.items():
+        folder = data.folder / "cases" / case
+        try:
+            sc = yaml.safe_load((folder / "scenario.yaml").read_text())
+            summ = json.loads((folder / "summary.json").read_text())
+        except (OSError, ValueError):
+            continue
+        m = sc.get("master", {})
+        alg = m.get("algorithm", "jacobi")
+        if isinstance(alg, dict):
+            opts = ", ".join(f"{k} {v}" for k, v in alg.items() if k != "type")
+            alg = alg.get("type", "?") + (f" ({opts})" if opts else "")
+        ch = sc.get("units", {}).get("chassis", {})
+        phys = (ch.get("parameters") or {}).get("physics_step_s", "default")
+        win = summ.get("ride_window_s")
+        grid = (sc.get("outputs") or {}).get("ride_sample_s", "default")
+        parts.append(f"{name}: {alg}, macro step {m.get('macro_step_s')} s, extrapolation "
+                     f"{m.get('extrapolation', 'constant')}, chassis physics step {phys} s, track "
+                     f"{ch.get('track', 'band')}, end time {m.get('end_time_s')} s, EF window {win} s on a {grid} s grid")
+    return "; ".join(parts)
 
 
 OIL_NOTE = ("Per case, from its recorded series over its EF window: the share of time the six oil "
@@ -331,7 +341,7 @@ def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Pa
         lines += ["## How much the metric's definition moves EF (same runs, re-evaluated)", "",
                   "EF recomputed here from each run's recorded series (paper 5.1 formula): over the window "
                   "the run used, over the traverse only (from 0.5 s before the first to 0.5 s after the last "
-                  "sample with |bounce acceleration| above 5 % of its peak), and on 10 ms block means "
+                  "sample with |bounce acceleration| above 5 % of its peak), and on a 10 ms grid instead of 5 ms "
                   "(a coarser output rate, as a plotted or sampled signal would be).", "", *sensitivity, ""]
     if oil:
         lines += ["## What the pipe does in the cylinders (diameter sweep, re-evaluated)", "",
@@ -353,12 +363,27 @@ def render_markdown(verdicts: list[Verdict], *, figures: list[Path], doc_dir: Pa
 
 
 def _plot_ts(ax, data: SweepData, barrier: str, values: list[float], col: str, scale: float, fmt) -> bool:
+    """Plot column col of each value's run; ``grid_acc:<velocity column>``: that velocity's
+    changes over the ride metric's 5 ms grid (the acceleration EF is computed from)."""
+    import numpy as np
+
+    from cosim.observers.ride import DEFAULT_SAMPLE_INTERVAL_S as dt
+
+    vel = col.partition(":")[2] if col.startswith("grid_acc:") else None
     drawn = False
     for v in values:
-        df = data.series(barrier, v, [col])
-        if df is None or col not in df:
+        name = vel or col
+        df = data.series(barrier, v, [name])
+        if df is None or name not in df:
             continue
-        ax.plot(df["time"], df[col] * scale, lw=0.8, label=fmt(v))
+        t = df["time"].to_numpy(dtype=float)
+        if vel is not None:
+            g = np.arange(t[0], t[-1] + 1e-12, dt)
+            y = np.diff(np.interp(g, t, df[name].to_numpy(dtype=float))) / dt
+            t = g[1:]
+        else:
+            y = df[name].to_numpy(dtype=float)
+        ax.plot(t, y * scale, lw=0.8, label=fmt(v))
         drawn = True
     if drawn:
         ax.legend(fontsize=7)
@@ -401,7 +426,7 @@ def make_figures(sweeps: Mapping[str, SweepData | None], fig_dir: str | Path) ->
         ef_panel(axes[0], d, 1e3, "pipe diameter d (mm)")
         axes[0].set_title("(a) EF")
         for ax, b, t in ((axes[1], "trapezoid", "(b)"), (axes[2], "step", "(c)")):
-            _plot_ts(ax, d, b, [0.0015, 0.006, 0.012], "chassis.hull.az", 1.0, lambda v: f"BA, {mm(v)}")
+            _plot_ts(ax, d, b, [0.0015, 0.006, 0.012], "grid_acc:chassis.hull.vz", 1.0, lambda v: f"BA, {mm(v)}")
             ax.set_title(f"{t} bounce acceleration, {b}")
             ax.set_xlabel("t (s)")
             ax.set_ylabel("m/s2")
@@ -429,7 +454,7 @@ def make_figures(sweeps: Mapping[str, SweepData | None], fig_dir: str | Path) ->
         fig, axes = plt.subplots(1, 2, figsize=(11, 4))
         ef_panel(axes[0], ch, 1e3, "gas chamber length L (mm)")
         axes[0].set_title("(a) EF")
-        _plot_ts(axes[1], ch, "trapezoid", [0.04, 0.085, 0.11], "chassis.hull.az", 1.0, mm)
+        _plot_ts(axes[1], ch, "trapezoid", [0.04, 0.085, 0.11], "grid_acc:chassis.hull.vz", 1.0, mm)
         axes[1].set_title("(b) bounce acceleration, trapezoid")
         axes[1].set_xlabel("t (s)")
         axes[1].set_ylabel("m/s2")

@@ -10,7 +10,7 @@ preamble: |
   sweep `gas-chamber-length-chain`), run with the shipped scenarios' master settings: on
   the trapezoid an adaptive gauss-seidel coupling step of 0.25 to 1 ms with the chassis at
   0.25 ms, on the step a fixed 0.5 ms gauss-seidel step with the chassis at 0.5 ms
-  (Sources, "settings", shows each sweep's first case, a trapezoid). EF is the paper's
+  (Sources, "settings", per barrier). EF is the paper's
   formula on a fixed 5 ms grid, whatever the coupling step (`outputs.ride_sample_s`): BA
   and AA are the hull's bounce and pitch velocity changes over each 5 ms interval, BD and
   PA its displacements at the interval ends; the EF window starts at 1 s and runs to the
@@ -18,9 +18,8 @@ preamble: |
   accelerations carry 91-98 % of ours (CF_BA, CF_AA in each sweep's sweep.csv). Our
   results are set against the paper's AMESim + MBD results by the criterion in the last
   column. Every sweep and check was run on the same code (one source hash under Sources).
-  The figures' bounce-acceleration curves are the recorded `chassis.hull.az`, the mean
-  over each coupling step, not the 5 ms grid, so their peaks can exceed the metric's
-  peak_bounce_acc (trapezoid, 12 mm: 7.6 against 6.0 m/s2).
+  The figures' bounce-acceleration curves are the metric's own signal: the hull's bounce
+  velocity change over each 5 ms interval of the grid (so their peaks are peak_bounce_acc).
 
   **Why we mostly disagree.**
   1. *Our EF is several times the paper's everywhere* (about 70 to 290 in the three
