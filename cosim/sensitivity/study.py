@@ -34,6 +34,7 @@ from typing import Any
 import yaml
 
 from cosim.errors import Problem, ScenarioError
+from cosim.observers.ride import DEFAULT_SAMPLE_INTERVAL_S
 from cosim.paper_statements import (
     CASE_METRIC_COLUMNS,
     STATEMENT_NEEDS,
@@ -268,7 +269,7 @@ class Study:
                 m = base.get("master") or {}
                 return {"window_start_s": w[0] if w[0] is not None else m.get("start_time_s", 0.0),
                         "window_end_s": w[1] if w[1] is not None else m.get("end_time_s"),
-                        "output_interval_s": m.get("macro_step_s")}.get(key)
+                        "output_interval_s": (base.get("outputs") or {}).get("ride_sample_s", DEFAULT_SAMPLE_INTERVAL_S)}.get(key)
             try:
                 return get_path(base, path)
             except ValueError:
