@@ -493,14 +493,9 @@ def run_study(study: Study, out: str | Path, *, runner: Callable[..., Any], clie
                        f"{study.spec.limits.max_cases}; raise the limit or shrink the design")
     write_state(study, out)
     outcome = StudyOutcome(out_dir=out)
-    own = client is None
-    if own:
-        from dask.distributed import Client
+    from cosim.sweep.execute import cluster_client
 
-        from cosim.sweep import local_client
-
-        client = Client(scheduler) if scheduler else local_client(workers)
-    try:
+    with cluster_client(client, scheduler, workers) as client:
         run = _Runner(study, out, runner, client, progress, outcome)
         for st in stages:
             if isinstance(st, FitStage):
@@ -508,12 +503,6 @@ def run_study(study: Study, out: str | Path, *, runner: Callable[..., Any], clie
             else:
                 _screen(study, st, out, run)
             outcome.stages.append(st.name)
-    finally:
-        if own:
-            cluster = getattr(client, "cluster", None)
-            client.close()
-            if cluster is not None and not scheduler:
-                cluster.close()
     _write_index(study, out, outcome.stages)
     outcome.wall_time_s = time.perf_counter() - t0
     return outcome

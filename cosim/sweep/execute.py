@@ -23,6 +23,7 @@ import time
 import traceback
 import uuid
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,7 @@ from typing import Any
 from cosim.sweep.expand import Case
 from cosim.sweep.results import ResultStore
 
-__all__ = ["CaseRunner", "SweepOutcome", "run_case", "run_sweep", "local_client"]
+__all__ = ["cluster_client", "CaseRunner", "SweepOutcome", "run_case", "run_sweep", "local_client"]
 
 # runner(scenario data, output folder) -> summary mapping (EF, CF_*, peak_bounce_acc, breakdowns, ...)
 CaseRunner = Callable[[dict[str, Any], Path], Mapping[str, Any]]
@@ -110,6 +111,26 @@ def local_client(workers: int | None = None, **cluster_kwargs: Any):
     return Client(cluster)
 
 
+@contextmanager
+def cluster_client(client: Any = None, scheduler: str | None = None, workers: int | None = None):
+    """The dask client to run on: ``client`` as given, else one on the cluster at
+    ``scheduler``, else a new LocalCluster of ``workers`` processes; what it made is closed
+    on exit (the cluster too, unless it was an existing scheduler's)."""
+    if client is not None:
+        yield client
+        return
+    from dask.distributed import Client
+
+    made = Client(scheduler) if scheduler else local_client(workers)
+    try:
+        yield made
+    finally:
+        cluster = getattr(made, "cluster", None)
+        made.close()
+        if cluster is not None and not scheduler:
+            cluster.close()
+
+
 def run_sweep(
     cases: Sequence[Case],
     out_dir: str | Path,
@@ -139,7 +160,7 @@ def run_sweep(
     BadInput before anything is written; partial: ``cases`` are a part of the store
     (ResultStore's partial, for a study's stages sharing one folder).
     """
-    from dask.distributed import Client, as_completed
+    from dask.distributed import as_completed
     from tqdm import tqdm
 
     t0 = time.perf_counter()
@@ -150,10 +171,7 @@ def run_sweep(
     if not todo:
         return SweepOutcome(Path(out_dir), rows, skipped, time.perf_counter() - t0)
 
-    own_client = client is None
-    if own_client:
-        client = Client(scheduler) if scheduler else local_client(workers)
-    try:
+    with cluster_client(client, scheduler, workers) as client:
         token = uuid.uuid4().hex[:8]
         by_key: dict[str, Case] = {}
         futures = []
@@ -178,10 +196,4 @@ def run_sweep(
                     on_row(row)
                 bar.update(1)
                 bar.set_postfix_str(f"last: {case.case_id} {'ok' if row['status'] == 'ok' else 'FAILED'}")
-    finally:
-        if own_client:
-            cluster = getattr(client, "cluster", None)
-            client.close()
-            if cluster is not None and not scheduler:
-                cluster.close()
     return SweepOutcome(Path(out_dir), rows, skipped, time.perf_counter() - t0)

@@ -139,7 +139,7 @@ def run_plan(files: Mapping[str, Path], folders: Mapping[str, Path], *, runner: 
     the caller); the client is made here (LocalCluster of ``workers`` processes, or the
     cluster at ``scheduler``) unless given.
     """
-    from cosim.sweep.execute import local_client, run_sweep
+    from cosim.sweep.execute import cluster_client, run_sweep
     from cosim.sweep.results import ResultStore
 
     prepared = {}
@@ -154,26 +154,14 @@ def run_plan(files: Mapping[str, Path], folders: Mapping[str, Path], *, runner: 
         prepared[key] = (spec, cases, out)
     total = sum(len(c) for _, c, _ in prepared.values())
     print(f"cosim compare --run: {len(prepared)} sweeps, {total} case(s)", file=sys.stderr)
-    own = client is None
-    if own:
-        from dask.distributed import Client
-
-        client = Client(scheduler) if scheduler else local_client(workers)
-    try:
-        # the sweeps with the longest cases (the chain track) first: they set the end
-        order = sorted(prepared, key=lambda k: -sum(_cost(c) for c in prepared[k][1]))
-        with ThreadPoolExecutor(max_workers=len(order)) as pool:
-            futs = {k: pool.submit(run_sweep, prepared[k][1], prepared[k][2], swept_paths=prepared[k][0].swept_paths(),
-                                   runner=runner, client=client, resume=resume, progress=False,
-                                   record=sweep_record(files[k]))
-                    for k in order}
-            outcomes = {k: f.result() for k, f in futs.items()}
-    finally:
-        if own:
-            cluster = getattr(client, "cluster", None)
-            client.close()
-            if cluster is not None and not scheduler:
-                cluster.close()
+    # the sweeps with the longest cases (the chain track) first: they set the end
+    order = sorted(prepared, key=lambda k: -sum(_cost(c) for c in prepared[k][1]))
+    with cluster_client(client, scheduler, workers) as client, ThreadPoolExecutor(max_workers=len(order)) as pool:
+        futs = {k: pool.submit(run_sweep, prepared[k][1], prepared[k][2], swept_paths=prepared[k][0].swept_paths(),
+                               runner=runner, client=client, resume=resume, progress=False,
+                               record=sweep_record(files[k]))
+                for k in order}
+        outcomes = {k: f.result() for k, f in futs.items()}
     if progress:
         for k in order:
             o = outcomes[k]
