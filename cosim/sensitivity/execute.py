@@ -363,9 +363,11 @@ def _fit(study: Study, st: FitStage, out: Path, run: _Runner) -> dict[str, Any]:
     result: dict[str, Any] = {
         "fit_set": keys, "reasons": reasons, "parameters": names, "fixed": st.fixed,
         "best": {"point": best_point, "objective": float(J[best]), "origin": origin[best],
-                 "at_bound": [n for n, u in zip(names, U_all[best]) if u <= 1e-6 or u >= 1 - 1e-6],
+                 # within 1 % of its range from an end: the fit wanted to go further
+                 "at_bound": [n for n, u in zip(names, U_all[best]) if u <= 0.01 or u >= 0.99],
                  "outputs": {t: outs[best].get(t) for t in targets}},
         "points_run": len(outs),
+        "reach": _reach(outs, keys),
     }
     if st.holdout:
         all_probes = study.probes([f"{k}.margin" for k in study.statements()])
@@ -396,6 +398,16 @@ def _fit_markdown(study: Study, st: FitStage, res: Mapping[str, Any]) -> str:
         shown = par.choice(x) if par.choices is not None else f"{x:.6g}"
         lo, hi = par.bounds()
         lines.append(f"| {n} | {shown} | {lo:g} .. {hi:g} | {'yes' if n in b['at_bound'] else ''} |")
+    lines.append("")
+    lines.append("'at a bound': within 1 % of the range from an end (the fit would have gone further).")
+    if res.get("reach"):
+        lines += ["", f"Can an admissible choice meet each fit statement? Over all {res['points_run']} points run:", "",
+                  "| fit statement | points agreeing | best margin (> 0 agrees) | smallest relative error to the paper |",
+                  "|---|---|---|---|"]
+        for k, r in res["reach"].items():
+            m = "n/a" if r["best_margin"] is None else f"{r['best_margin']:.3g}"
+            e = "n/a" if r["smallest_abs_error"] is None else f"{100 * r['smallest_abs_error']:.0f} %"
+            lines.append(f"| {k} | {r['agreeing_points']} of {r['points']} | {m} | {e} |")
     if res.get("scores"):
         lines += ["", *res["scores"], "", "| statement | agrees | ours | fit set |", "|---|---|---|---|"]
         for v in res["verdicts"]:
@@ -408,6 +420,21 @@ def _fit_markdown(study: Study, st: FitStage, res: Mapping[str, Any]) -> str:
 
 _SWEEP_FILES = {"diameter": "pipe-diameter", "length": "pipe-length", "chamber": "gas-chamber-length",
                 "slack": "gas-chamber-length-slack"}
+
+
+def _reach(outs: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Per fit statement, over every point run: how many agreed, the best margin and the
+    smallest relative error to the paper's number (where it gives one): whether any
+    admissible choice reaches it."""
+    out = {}
+    for k in keys:
+        agree = [o.get(f"{k}.agrees") for o in outs]
+        margins = [m for o in outs if isinstance(m := o.get(f"{k}.margin"), (int, float)) and math.isfinite(m)]
+        errors = [abs(e) for o in outs if isinstance(e := o.get(f"{k}.error"), (int, float)) and math.isfinite(e)]
+        out[k] = {"agreeing_points": sum(a in (1, 1.0, True) for a in agree), "points": len(outs),
+                  "best_margin": max(margins) if margins else None,
+                  "smallest_abs_error": min(errors) if errors else None}
+    return out
 
 
 def write_paper_scenarios(study: Study, st: FitStage, point: Mapping[str, float], keys: Sequence[str]) -> list[Path]:

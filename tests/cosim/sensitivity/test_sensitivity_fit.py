@@ -36,6 +36,11 @@ def test_fit_recovers_a_planted_configuration_and_scores_the_held_out_statements
     for n, v in PLANTED.items():
         assert best[n] == pytest.approx(v, abs=0.03), (n, best)
     assert res["best"]["objective"] < 1e-3
+    # each fit statement reached by some point (the plant is admissible), the best exactly
+    reach = res["reach"]
+    assert set(reach) == set(FIT_SET["statements"]) and all(r["agreeing_points"] >= 1 for r in reach.values())
+    assert reach["d15_trapezoid"]["smallest_abs_error"] < 0.01
+    assert "points agreeing" in (out / "paper" / "fit.md").read_text()
     # the initial design alone (12 Latin hypercube points) is further off: the rounds did the work
     hist = json.loads((out / "paper" / "history.json").read_text())
     assert len(hist["rounds"]) == 5 and hist["rounds"][0]["tag"] == "initial"
