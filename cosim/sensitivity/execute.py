@@ -461,7 +461,9 @@ def write_paper_scenarios(study: Study, st: FitStage, point: Mapping[str, float]
     header = [f"{mine} {study.path}` (stage {st.name}):",
               f"# the unstated choices inside their ranges that best meet the fit set {list(keys)}",
               f"# ({st.fit_set}). Nominal scenarios stay in scenarios/; see {st.name}/fit.md of the study.",
-              "# Fitted values: " + ", ".join(f"{n}={x:.6g}" for n, x in point.items())]
+              "# Fitted values: " + ", ".join(
+                  f"{n}={study.spec.parameters[n].choice(float(x))}" if study.spec.parameters[n].choices is not None
+                  else f"{n}={x:.6g}" for n, x in point.items())]
     written = []
     for b, base in study.bases.items():
         data = json.loads(json.dumps(base))

@@ -373,6 +373,9 @@ def test_real_run_signalled_mid_run_keeps_its_results(sig: str, tmp_path: Path) 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted", summary["message"]
     df = pd.read_parquet(out / "timeseries.parquet")
-    h = summary["master"]["macro_step_s"]  # the master counts the steps before the interrupted boundary
-    assert df["time"].iloc[-1] == pytest.approx(summary["simulated_time_s"] + h)
+    # a fixed step counts the steps before the interrupted boundary (its row is written); a
+    # variable step (the shipped trapezoid's adaptive) counts the step its last row closes
+    variable = summary["master"]["algorithm"]["type"] == "adaptive"
+    h = 0.0 if variable else summary["master"]["macro_step_s"]
+    assert df["time"].iloc[-1] == pytest.approx(summary["simulated_time_s"] + h, abs=1e-12)
     assert (out / "scenario.json").exists() and "Traceback" not in err

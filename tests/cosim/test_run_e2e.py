@@ -109,11 +109,10 @@ def test_trapezoid_static_loads_and_first_wheel_on_the_barrier(cache: None, tmp_
 
 
 def _ef(df: pd.DataFrame, t0: float) -> float:
-    """The paper's EF (section 5.1) from the series: sum of squared crest factors max|s| / rms(s)."""
-    w = df[df["time"] >= t0 - 1e-12]
-    sigs = [w["chassis.hull.az"], w["chassis.hull.z"] - w["chassis.hull.z"].iloc[0],
-            w["chassis.hull.pitch_acc"], w["chassis.hull.pitch"] - w["chassis.hull.pitch"].iloc[0]]
-    return float(sum((np.abs(s).max() / np.sqrt(np.mean(s**2))) ** 2 for s in sigs))
+    """The paper's EF (section 5.1) from the series on the metric's 5 ms grid (tests/cosim/grid_ef.py)."""
+    from grid_ef import grid_crest_factors
+
+    return grid_crest_factors(df, (t0, None))["EF"]
 
 
 @pytest.mark.slow
@@ -121,7 +120,8 @@ def _ef(df: pd.DataFrame, t0: float) -> float:
 def test_full_barrier_crossing(name: str, final_rise_m: float, cache: None, tmp_path: Path,
                                capsys: pytest.CaptureFixture) -> None:
     """The whole 20 s crossing: status ok, EF equal to a numpy computation from the written
-    series, and once every wheel is past the barrier (trapezoid: back on the ground; step:
+    series (the 5 ms grid metric written again in tests/cosim/grid_ef.py), and once every
+    wheel is past the barrier (trapezoid: back on the ground; step:
     all on the 200 mm plateau) the hull at rest that far above its start."""
     out = tmp_path / "run"
     code = main(["run", str(SCENARIOS / name), "--out", str(out), "--no-progress"])

@@ -1,25 +1,24 @@
 """The whole shipped pipe-diameter sweep (both barriers, 14 cases of 20 s) on the
 shared LocalCluster: every case ok, and each row's EF and crest factors equal the
-paper's formula (CF = max|s| / rms(s), EF = sum of CF^2) recomputed here from the
-case's recorded time series over the run's window. Slow: about 2 minutes on 2 cores."""
+paper's formula (CF = max|s| / rms(s), EF = sum of CF^2) recomputed from the case's
+recorded time series over the run's window, on the metric's grid written again in numpy
+(tests/cosim/grid_ef.py). Slow: about 2 minutes on 2 cores."""
 from __future__ import annotations
 
 import json
-import math
+import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
 
 from cosim.sweep import expand_file, read_results, run_sweep
 from cosim.sweep.runner import prepare_cases, run_scenario_case, scenario_known_keys
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/cosim: the metric written again
+from grid_ef import grid_crest_factors  # noqa: E402
+
 SWEEP = Path(__file__).resolve().parents[3] / "scenarios" / "sweeps" / "pipe-diameter.yaml"
-
-
-def _cf(s: np.ndarray) -> float:
-    return float(np.max(np.abs(s)) / math.sqrt(np.mean(s * s)))
 
 
 @pytest.mark.slow
@@ -36,10 +35,6 @@ def test_whole_diameter_sweep_runs_and_its_ef_matches_the_series(tmp_path, dask_
         summary = json.loads((folder / "summary.json").read_text())
         t0, t1 = summary["ride_window_s"]
         df = pd.read_parquet(folder / "timeseries.parquet")
-        w = df[(df["time"] >= t0 - 1e-9) & (df["time"] <= t1 + 1e-9)]
-        z, pitch = w["chassis.hull.z"].to_numpy(), w["chassis.hull.pitch"].to_numpy()
-        cfs = [_cf(w["chassis.hull.az"].to_numpy()), _cf(z - z[0]), _cf(w["chassis.hull.pitch_acc"].to_numpy()),
-               _cf(pitch - pitch[0])]
-        for name, cf in zip(("CF_BA", "CF_BD", "CF_AA", "CF_PA"), cfs):
-            assert float(r[name]) == pytest.approx(cf, rel=1e-9), (r["case"], name)
-        assert float(r["EF"]) == pytest.approx(sum(c * c for c in cfs), rel=1e-9)
+        ref = grid_crest_factors(df, (t0, t1), dt=summary["ride_sample_s"])
+        for name in ("CF_BA", "CF_BD", "CF_AA", "CF_PA", "EF"):
+            assert float(r[name]) == pytest.approx(ref[name], rel=1e-9), (r["case"], name)
