@@ -284,7 +284,7 @@ def fit_scores(verdicts: Sequence[Verdict], fit_set: Sequence[str]) -> list[str]
 
     fit = [v for v in verdicts if v.key in fit_set]
     held = [v for v in verdicts if v.key not in fit_set]
-    return [f"**Fit set** ({len(fit)} statements the configuration was fitted to: "
+    return [f"**Fit set** ({len(fit)} statements of the fit set, to which the paper configuration is fitted: "
             f"{', '.join(v.key for v in fit)}): {score(fit)}.", "",
             f"**Held out** ({len(held)} statements): {score(held)}."]
 

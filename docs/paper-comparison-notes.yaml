@@ -75,6 +75,20 @@ preamble: |
      in detail: the highest EF is at 3 mm (whose chambers now cavitate for 3 % of the run
      or less, while at 1.5 mm they still do for 5 to 23 %), and at 1.1 MPa the
      trapezoid's EF rises with d instead.
+
+  **The paper configuration.** Which of the unstated choices move these results, and a
+  configuration fitted to 7 statements chosen beforehand (`docs/paper-fit-set.yaml`,
+  marked "fit" in the tables below; the other 15 are held out) with every choice inside
+  its argued range: docs/sensitivity.md. Scores: these nominal scenarios 3 of 7 (fit set)
+  and 5 of 15 (held out); the fitted `scenarios/paper/` 4 of 7 and 4 of 15
+  ([paper-configuration.md](paper-configuration.md)); with the paper's oil law (no
+  cavitation) `scenarios/paper-law/` 2 of 7 and 5 of 15
+  ([paper-configuration-law.md](paper-configuration-law.md)). No admissible choice
+  reaches the paper's EF at d = 1.5 mm (closest 29.9 against 21.25 on the trapezoid,
+  57.9 against 11.34 on the step): the gap is not one unlucky guess; the ride is set by
+  the track and the metric's window, and the paper's level needs a softer vehicle or a
+  metric it does not state.
+
 d_trend_trapezoid: |
   EF at 1.5 mm lies only 10 % above the minimum (at 9 mm), far from the paper's steep
   fall: the curve rises from 1.5 mm to its highest point at 4.5 mm (which has the sweep's

@@ -84,9 +84,11 @@ def run(args: argparse.Namespace) -> int:
 
     plan_checks: dict[str, Path] = {}
     if args.run is not None:
-        dirs, plan_checks, plan_notes = _run_plan(args)
+        dirs, plan_checks, plan_files = _run_plan(args)
         if args.notes is None:
-            args.notes = plan_notes
+            args.notes = plan_files.get("notes")
+        if args.fit_set is None:
+            args.fit_set = plan_files.get("fit_set")
     elif args.resume or args.scheduler or args.workers is not None:
         raise BadInput("--resume, --scheduler and --workers go with --run PLAN")
     else:
@@ -135,9 +137,9 @@ def run(args: argparse.Namespace) -> int:
     return 0 if with_data else 1
 
 
-def _run_plan(args: argparse.Namespace) -> tuple[dict[str, Path], dict[str, Path], Path | None]:
+def _run_plan(args: argparse.Namespace) -> tuple[dict[str, Path], dict[str, Path], dict[str, Path]]:
     """Run the plan's sweeps (module docstring); (statement sweep folders, check title ->
-    folder, the plan's notes file)."""
+    folder, the plan's notes and fit-set files by key)."""
     from cosim.commands.options import load_runner, writable_folder
     from cosim.commands.sweep import DEFAULT_RUNNER
     from cosim.sweep.plan import load_plan, plan_folders, run_plan
@@ -148,6 +150,9 @@ def _run_plan(args: argparse.Namespace) -> tuple[dict[str, Path], dict[str, Path
     if given or args.check:
         raise BadInput(f"--run takes the sweeps and checks from the plan; drop {', '.join('--' + k for k in given) or '--check'}")
     _plan, files = load_plan(args.run)
+    fit_set = args.fit_set or files.get("fit_set")
+    if fit_set is not None:
+        load_fit_set(fit_set)  # a bad fit-set file is refused before the sweeps run, not after
     folders = plan_folders(files, args.results)
     for folder in folders.values():
         writable_folder(folder, flag="--results")
@@ -164,4 +169,4 @@ def _run_plan(args: argparse.Namespace) -> tuple[dict[str, Path], dict[str, Path
             print(f"cosim compare --run: {k}: {r['case']}: {r['status']}", file=sys.stderr)
     dirs = {k: folders[k] for k in ("diameter", "length", "chamber", "slack") if k in folders}
     checks = {k[len("check:"):]: f for k, f in folders.items() if k.startswith("check:")}
-    return dirs, checks, files.get("notes")
+    return dirs, checks, {k: files[k] for k in ("notes", "fit_set") if k in files}

@@ -492,11 +492,14 @@ def write_paper_scenarios(study: Study, st: FitStage, point: Mapping[str, float]
     if not study.sweeps:
         return written
     # the comparison plan of these sweeps: cosim compare --run <folder>/paper-comparison.yaml
+    import os
+
     plan = {"description": f"the paper's sweeps on the paper configuration ({st.name})",
-            "sweeps": {key: f"sweeps/{_SWEEP_FILES[key]}.yaml" for key in study.sweeps}}
+            "sweeps": {key: f"sweeps/{_SWEEP_FILES[key]}.yaml" for key in study.sweeps},
+            "fit_set": os.path.relpath((study.folder / st.fit_set).resolve(), folder)}
     path = folder / "paper-comparison.yaml"
-    path.write_text(f"# Written by cosim sensitivity (stage {st.name}): cosim compare --run {path.name} "
-                    f"--fit-set {st.fit_set}\n" + yaml.safe_dump(plan, sort_keys=False))
+    path.write_text(f"# Written by cosim sensitivity (stage {st.name}): cosim compare --run {path.name}\n"
+                    + yaml.safe_dump(plan, sort_keys=False))
     written.append(path)
     return written
 

@@ -14,6 +14,7 @@ sweeps `cosim compare --run` runs and reads::
     checks:                     # title -> sweep file: tables that show why we disagree
       "diameter with the stroke doubled (no end-stop hits)": checks/d-stroke.yaml
     notes: ../../docs/paper-comparison-notes.yaml
+    fit_set: ../../docs/paper-fit-set.yaml   # optional: these statements scored apart
 
 ``run_plan`` runs every sweep of a plan on one dask client, all at once (the workers stay
 warm across sweeps and no core waits for a sweep's last case while another's are queued),
@@ -86,6 +87,8 @@ class ComparisonPlan(BaseModel):
         ..., description="statement sweeps: diameter, length, chamber, slack (each a sweep file; those given)")
     checks: dict[str, str] = Field(default_factory=dict, description="title -> sweep file of a check")
     notes: str | None = Field(None, description="YAML of statement key -> explanation (cosim compare --notes)")
+    fit_set: str | None = Field(None, description="YAML of a fit set (cosim compare --fit-set): its statements "
+                                "scored apart from the held-out rest")
 
 
 def load_plan(path: Path) -> tuple[ComparisonPlan, dict[str, Path]]:
@@ -97,15 +100,18 @@ def load_plan(path: Path) -> tuple[ComparisonPlan, dict[str, Path]]:
     plan = validate_yaml(read_text(path, where=where), ComparisonPlan, where=where,
                          what="a comparison plan must be a mapping with 'sweeps' (and 'checks', 'notes')")
     base = Path(path).resolve().parent
-    files = {k: base / v for k, v in plan.sweeps.items()}
-    files.update({f"check:{t}": base / v for t, v in plan.checks.items()})
+    files = {k: (base / v).resolve() for k, v in plan.sweeps.items()}
+    files.update({f"check:{t}": (base / v).resolve() for t, v in plan.checks.items()})
     if plan.notes:
-        files["notes"] = base / plan.notes
+        files["notes"] = (base / plan.notes).resolve()
+    if plan.fit_set:
+        files["fit_set"] = (base / plan.fit_set).resolve()
     problems = [] if plan.sweeps else [Problem("sweeps", "names no sweep: give diameter, length, chamber "
                                                 "(and slack), each a sweep file")]
     for key, f in files.items():
         if not f.is_file():
-            field = "notes" if key == "notes" else (f"checks.{key[6:]}" if key.startswith("check:") else f"sweeps.{key}")
+            field = key if key in ("notes", "fit_set") else (
+                f"checks.{key[6:]}" if key.startswith("check:") else f"sweeps.{key}")
             problems.append(Problem(field, f"no such file: {f}"))
     if problems:
         raise ScenarioError(where, problems)
@@ -117,7 +123,7 @@ def plan_folders(files: Mapping[str, Path], results: Path) -> dict[str, Path]:
     RESULTS/<stem> too (its own sweep file)."""
     out = {}
     for key, f in files.items():
-        if key == "notes":
+        if key in ("notes", "fit_set"):
             continue
         out[key] = results / "checks" / f.stem if key.startswith("check:") else results / f.stem
     seen: dict[Path, str] = {}
@@ -144,7 +150,7 @@ def run_plan(files: Mapping[str, Path], folders: Mapping[str, Path], *, runner: 
 
     prepared = {}
     for key, f in files.items():
-        if key == "notes":
+        if key in ("notes", "fit_set"):
             continue
         spec, cases = sweep_cases(f)
         out = Path(folders[key])

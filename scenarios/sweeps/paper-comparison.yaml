@@ -14,3 +14,5 @@ checks:
   "d = 1.5 mm at smaller macro steps": checks/d15-macro-step.yaml
   "band vs chain track at L = 85 / 110 mm": checks/track-chain.yaml
 notes: ../../docs/paper-comparison-notes.yaml
+# the statements the paper configuration (scenarios/paper/) was fitted to, scored apart
+fit_set: ../../docs/paper-fit-set.yaml

@@ -61,4 +61,5 @@ def test_fit_recovers_a_planted_configuration_and_scores_the_held_out_statements
 
     _plan, files = load_plan(tmp_path / "paper" / "paper-comparison.yaml")
     assert files == {"diameter": tmp_path / "paper" / "sweeps" / "pipe-diameter.yaml",
-                     "chamber": tmp_path / "paper" / "sweeps" / "gas-chamber-length.yaml"}
+                     "chamber": tmp_path / "paper" / "sweeps" / "gas-chamber-length.yaml",
+                     "fit_set": tmp_path / "fit-set.yaml"}

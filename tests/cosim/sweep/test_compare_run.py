@@ -32,9 +32,11 @@ def plan(tmp_path) -> Path:
              "chamber": _sweep(d / "cham.yaml", {hyd + "gas_chamber_length": [0.085, 0.11]})}
     _sweep(d / "checks" / "tank.yaml", {hyd + "tank_pressure": [101325.0, 1100000.0]})
     (d / "notes.yaml").write_text(yaml.safe_dump({"preamble": "PLAN PREAMBLE"}))
+    (d / "fit.yaml").write_text(yaml.safe_dump({"statements": ["d6_d12_trapezoid"]}))
     path = d / "plan.yaml"
     path.write_text(yaml.safe_dump({"description": "a small plan", "sweeps": files,
-                                    "checks": {"tank pressure check": "checks/tank.yaml"}, "notes": "notes.yaml"},
+                                    "checks": {"tank pressure check": "checks/tank.yaml"}, "notes": "notes.yaml",
+                                    "fit_set": "fit.yaml"},
                                    sort_keys=False))
     return path
 
@@ -46,6 +48,7 @@ def test_compare_run_equals_each_sweep_alone_and_keeps_the_sweep_rules(plan, tmp
     assert cli.main(argv) == 0, capsys.readouterr().err
     text = doc.read_text()
     assert "PLAN PREAMBLE" in text and "tank pressure check" in text  # the plan's notes and check
+    assert "**Fit set**" in text and "**Held out**" in text  # the plan's fit set scored apart
     expected = {"dia": 4, "len": 1, "cham": 2, "checks/tank": 2}
     for name, n in expected.items():
         rows = read_results(results / name)
@@ -72,6 +75,7 @@ def test_compare_run_equals_each_sweep_alone_and_keeps_the_sweep_rules(plan, tmp
     (lambda p: p.update(sweeps={}), "sweeps"),
     (lambda p: p["checks"].update({"gone": "checks/none.yaml"}), "checks.gone"),
     (lambda p: p["sweeps"].update(width="dia.yaml"), "sweeps.width"),
+    (lambda p: p.update(fit_set="nofile.yaml"), "fit_set"),
 ])
 def test_a_bad_plan_is_exit_2_naming_the_field(plan, tmp_path, capsys, edit, where):
     data = yaml.safe_load(plan.read_text())
