@@ -188,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
             samples[f"master_{n}_us"].append(master_us(fmu, n, steps, h))
     med = {k: statistics.median(v) for k, v in samples.items()}
     f = med["fmu_step_us"]
-    out = {"bench": "instances", "fmu": "tests/vendor/one_strut.c (mapped: mm, kN, bar, extension positive)",
+    out = {"bench": "instances", "fmu": "fmus/examples/one_strut.c (mapped: mm, kN, bar, extension positive)",
            "instances": n, "steps": steps, "rounds": a.rounds, "macro_step_s": h,
            "load_1min": os.getloadavg()[0], "medians_us": {k: round(v, 3) for k, v in med.items()},
            "samples_us": {k: [round(x, 3) for x in v] for k, v in samples.items()}}

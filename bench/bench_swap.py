@@ -1,5 +1,5 @@
 """The paper's case against the per-cylinder case on the trapezoid: one FMU of the circuit (builtin)
-against six instances of the one-strut vendor FMU (tests/vendor/one_strut.c); prints JSON.
+against six instances of the one-strut vendor FMU (fmus/examples/one_strut.c); prints JSON.
 
 Runs scenarios/trapezoid.yaml and scenarios/per-cylinder.yaml (the strut FMU compiled into
 a temp folder, the YAML copied next to it) with the same end time, and compares on the

@@ -1,6 +1,6 @@
 # The per-cylinder case: six instances of one vendor FMU of a single strut (one per
 # wheel) in place of the paper's one FMU for the whole circuit, crossing the 176 mm
-# trapezoid at 1 km/h. The strut FMU is the plain-C example of tests/vendor/one_strut.c
+# trapezoid at 1 km/h. The strut FMU is the plain-C example of fmus/examples/one_strut.c
 # (its own units: mm, mm/s, kN, bar absolute, L/min; extension-positive rod displacement;
 # force positive resisting compression); build it once next to this file with
 #   cosim fmu build --example one-strut --out scenarios/fmus

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Hand-written model description of the one-strut "vendor" FMU (tests/vendor/one_strut.c):
+<!-- Hand-written model description of the one-strut "vendor" FMU (fmus/examples/one_strut.c):
      one component, its own units (mm, mm/s, kN, bar absolute, L/min), extension-positive
      displacement and velocity, a force positive resisting compression, value references
      that are not the indices, state save/restore, any communication step. -->

@@ -1,5 +1,5 @@
 """Any number of units: six instances of a one-strut vendor FMU (plain C, its own units and
-signs, tests/vendor/one_strut.c) in place of the paper's one FMU for the circuit.
+signs, fmus/examples/one_strut.c) in place of the paper's one FMU for the circuit.
 
 References: the same strut physics written separately in SI and our signs
 (vendor_fmus.SIOneStrutUnit) run through the same master, which the six mapped FMU
