@@ -68,6 +68,16 @@ stages:
   - {type: morris, name: screening-ride, trajectories: 4, levels: 4, seed: 1, outputs: ["*.band.*", "*.chain.*"]}
   # the same design on every output (adds the 22 statements: the paper's sweeps at each point)
   - {type: morris, name: screening, trajectories: 4, levels: 4, seed: 1, outputs: ["*"]}
+  # the 22 statements' margins against the 10 choices that move the ride most (screening-ride's
+  # ranking) and the cavitation law: r = 2, 22 points x 47 runs (a cheaper 'screening')
+  - type: morris
+    name: screening-statements
+    trajectories: 2
+    levels: 4
+    seed: 3
+    parameters: [pretension, wheel_spacing, idler_x, idler_z, sprocket_x, sprocket_z, pitch_inertia,
+                 contact_stiffness, window_end, cavitation]
+    outputs: ["*.margin"]
   # Sobol' indices of the 4 that move the band ride most, on the band ride outputs
   - type: sobol
     name: variance
