@@ -214,6 +214,22 @@ P_GEO = P_MP + _N_MP
 
 
 @numba.njit(cache=True)
+def law_forces(u, law, tau, half, st, xt, vt, f):
+    """The force inputs under the input law at one physics step (both tracks' kernels):
+    u: the held forces (6 cylinders, then the tension), law: rows (rate N/s, stiffness N/m,
+    damping N s/m, x reference m, v reference m/s; TrackedChassis.set_force_law), tau: the step's middle
+    since the law's start (s), half: half the physics step (s; x is taken at the step's
+    middle, x + v h/2), st: the state (cylinder i's x at 6 + i, v at 12 + i), xt, vt: the
+    tension cylinder's displacement and velocity. Writes the cylinders' forces into f
+    (N) and returns the tension force (N)."""
+    for i in range(6):
+        vi = st[12 + i]
+        f[i] = (u[i] + law[0, i] * tau + law[1, i] * (st[6 + i] + half * vi - law[3, i])
+                + law[2, i] * (vi - law[4, i]))
+    return u[6] + law[0, 6] * tau + law[1, 6] * (xt + half * vt - law[3, 6]) + law[2, 6] * (vt - law[4, 6])
+
+
+@numba.njit(cache=True)
 def band_do_step(work, par, ipar, road, law, n, h, t, law_on, t_law):
     """n physics steps of h (s) from time t (s) on the packed arrays of BandDynamics.
 
@@ -254,14 +270,8 @@ def band_do_step(work, par, ipar, road, law, n, h, t, law_on, t_law):
     for k in range(n):
         if law_on:
             tau = t + (k + 0.5) * h - t_law
-            for i in range(6):
-                vi = st[12 + i]
-                f[i] = (u[i] + law[0, i] * tau + law[1, i] * (st[6 + i] + half * vi - law[3, i])
-                        + law[2, i] * (vi - law[4, i]))
             # the idler's displacement and velocity from the last band_forces evaluation
-            vt = 0.5 * out_idl[1]
-            xt = 0.5 * (out_idl[0] - length0)
-            ft = u[6] + law[0, 6] * tau + law[1, 6] * (xt + half * vt - law[3, 6]) + law[2, 6] * (vt - law[4, 6])
+            ft = law_forces(u, law, tau, half, st, 0.5 * (out_idl[0] - length0), 0.5 * out_idl[1], f)
         else:
             for i in range(6):
                 f[i] = u[i]

@@ -44,7 +44,7 @@ import math
 import numba
 import numpy as np
 
-from chassis.band_dynamics import N_OUT, W_APPLIED, W_OUT, W_ST, W_U
+from chassis.band_dynamics import N_OUT, W_APPLIED, W_OUT, W_ST, W_U, law_forces
 from chassis.linalg import chol_solve, cholesky
 
 __all__ = ["ChainDynamics", "chain_do_step", "fill_chain_outputs", "resultants"]
@@ -774,14 +774,7 @@ def chain_do_step(work, par, road, convex, law, n, h, t, law_on, t_law):
         for j in range(nsub):
             if law_on:
                 tau = t + k * h + (j + 0.5) * hs - t_law
-                for i in range(6):
-                    vi = st[12 + i]
-                    f[i] = (u[i] + law[0, i] * tau + law[1, i] * (st[6 + i] + half * vi - law[3, i])
-                            + law[2, i] * (vi - law[4, i]))
-                vt = gx[2]
-                xt = gx[0] - par[P_D0]
-                ft = (u[6] + law[0, 6] * tau + law[1, 6] * (xt + half * vt - law[3, 6])
-                      + law[2, 6] * (vt - law[4, 6]))
+                ft = law_forces(u, law, tau, half, st, gx[0] - par[P_D0], gx[2], f)
             else:
                 for i in range(6):
                     f[i] = u[i]
