@@ -1,6 +1,6 @@
 """Reading a scenario file: bounded YAML, the line of every key, validation with every problem located.
 
-:class:`ScenarioYamlLoader` is PyYAML's SafeLoader with YAML 1.2 floats (``1e-4`` without
+:class:`ScenarioYamlLoader` is cosim.bounded_yaml.Yaml12Loader (YAML 1.2 floats: ``1e-4`` without
 a dot) and bounds that no real scenario reaches but that keep a few hostile bytes from
 taking the machine (PyYAML bounds nothing itself):
 
@@ -20,12 +20,12 @@ node visited once, aliases not re-walked) and reports duplicate keys.
 """
 from __future__ import annotations
 
-import re
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from cosim.bounded_yaml import Yaml12Loader
 from cosim.errors import Problem, ScenarioError
 from cosim.scenario.source import SourceMap, format_location
 
@@ -55,8 +55,8 @@ class YamlLimitError(yaml.MarkedYAMLError):
     """A bound of ScenarioYamlLoader was passed (the mark says where)."""
 
 
-class ScenarioYamlLoader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 floats and the bounds of the module docstring."""
+class ScenarioYamlLoader(Yaml12Loader):
+    """Yaml12Loader (YAML 1.2 floats) with the bounds of the module docstring."""
 
     def __init__(self, stream: Any) -> None:
         super().__init__(stream)
@@ -89,17 +89,6 @@ class ScenarioYamlLoader(yaml.SafeLoader):
         if node is not None:
             expanded_size(node)
         return node
-
-
-ScenarioYamlLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-                  |\.[0-9_]+(?:[eE][-+][0-9]+)?
-                  |[-+]?\.(?:inf|Inf|INF)
-                  |\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."),
-)
 
 
 def expanded_size(root: yaml.Node) -> int:
