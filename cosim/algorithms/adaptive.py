@@ -176,14 +176,9 @@ class Adaptive(Algorithm):
 
     def check_macro_step(self, h: float) -> None:
         """The base tick h (s) must divide the min, max and initial steps."""
-        for f in ("min_step_s", "max_step_s", "initial_step_s"):
-            v = getattr(self, f)
-            if v is None:
-                continue
-            m = round(v / h)
-            if m < 1 or abs(m * h - v) > 1e-9 * v:
-                raise BadInput(f"adaptive {f} = {v!r} s must be a whole multiple of the base tick (the master's "
-                               f"macro step, {h!r} s)", field=f"algorithm.{f}")
+        for f, v in off_tick(self, h):
+            raise BadInput(f"adaptive {f} = {v!r} s must be a whole multiple of the base tick (the master's "
+                           f"macro step, {h!r} s)", field=f"algorithm.{f}")
 
     def bind(self, core: "Core") -> None:
         if core.order > (1 if self.coupling == "linear-implicit" else 0):
@@ -365,6 +360,17 @@ class Adaptive(Algorithm):
         return d
 
 
+def off_tick(steps: Any, h: float) -> list[tuple[str, float]]:
+    """(field, value) of each of min_step_s, max_step_s, initial_step_s (attributes of
+    ``steps``, None = unset) that is not a whole multiple of the base tick h (s)."""
+    out = []
+    for f in ("min_step_s", "max_step_s", "initial_step_s"):
+        v = getattr(steps, f)
+        if v is not None and ((m := round(v / h)) < 1 or abs(m * h - v) > 1e-9 * v):
+            out.append((f, v))
+    return out
+
+
 class AdaptiveSpec(AlgorithmSpec):
     """Variable communication step with rollback: each step tried, its local error estimated,
     rejected and retried shorter where it exceeds the tolerance (module docstring;
@@ -413,15 +419,8 @@ class AdaptiveSpec(AlgorithmSpec):
         return []
 
     def master_problems(self, macro_step_s: float, extrapolation: str) -> list[tuple[tuple[str, ...], str]]:
-        out = []
-        for f in ("min_step_s", "max_step_s", "initial_step_s"):
-            v = getattr(self, f)
-            if v is None:
-                continue
-            m = round(v / macro_step_s)
-            if m < 1 or abs(m * macro_step_s - v) > 1e-9 * v:
-                out.append(((f,), f"{v:g} s must be a whole multiple of master.macro_step_s ({macro_step_s:g} s, "
-                            "the base tick)"))
+        out = [((f,), f"{v:g} s must be a whole multiple of master.macro_step_s ({macro_step_s:g} s, the base tick)")
+               for f, v in off_tick(self, macro_step_s)]
         lo = self.min_step_s if self.min_step_s is not None else macro_step_s
         if lo > self.max_step_s:
             out.append((("max_step_s",), f"{self.max_step_s:g} s is below min_step_s ({lo:g} s)"))
