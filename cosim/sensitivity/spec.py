@@ -43,6 +43,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from cosim.errors import Problem, ScenarioError
+from cosim.sweep.spec import dotted_path
 
 __all__ = [
     "SensitivitySpec",
@@ -63,12 +64,6 @@ __all__ = [
 EVALUATION_PREFIX = "evaluation."
 MAX_PARAMETERS = 64
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,63}$")
-
-
-def _dotted(path: str) -> str:
-    if not path or any(p == "" for p in path.split(".")):
-        raise ValueError(f"{path!r} is not a dotted path (segments separated by '.', none empty)")
-    return path
 
 
 def _name(v: str, what: str) -> str:
@@ -169,7 +164,7 @@ class Parameter(_Model):
             if not v:
                 raise ValueError("paths is empty: give at least one dotted path")
             for p in v:
-                _dotted(p)
+                dotted_path(p)
         return v
 
     @field_validator("choices")
@@ -182,7 +177,7 @@ class Parameter(_Model):
             for name, sets in v.items():
                 _name(name, "choice")
                 for p in sets:
-                    _dotted(p)
+                    dotted_path(p)
                 if keys is not None and set(sets) != keys:
                     raise ValueError(f"choice {name!r} sets {sorted(sets)}, the first sets {sorted(keys)}: "
                                      "every choice must set the same paths")
@@ -273,7 +268,7 @@ class RideOutputs(_Model):
         for name, sets in v.items():
             _name(name, "variant")
             for p in sets:
-                _dotted(p)
+                dotted_path(p)
         return v
 
 
@@ -398,7 +393,7 @@ class SensitivitySpec(_Model):
     @classmethod
     def _set(cls, v: dict[str, Any]) -> dict[str, Any]:
         for p in v:
-            _dotted(p)
+            dotted_path(p)
         return v
 
     @field_validator("parameters")

@@ -31,10 +31,11 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from cosim.bounded_yaml import Yaml12Loader, load_bounded, read_text
 from cosim.errors import Problem, ScenarioError
 
-__all__ = ["SweepSpec", "load_sweep", "parse_sweep", "validate_yaml"]
+__all__ = ["SweepSpec", "dotted_path", "load_sweep", "parse_sweep", "validate_yaml"]
 
 
-def _check_path(path: str) -> str:
+def dotted_path(path: str) -> str:
+    """path, if it is a dotted path (segments separated by '.', none empty); else ValueError."""
     parts = path.split(".")
     if not path or any(p == "" for p in parts):
         raise ValueError(f"{path!r} is not a dotted path (segments separated by '.', none empty)")
@@ -70,7 +71,7 @@ class SweepSpec(BaseModel):
     @classmethod
     def _set_paths(cls, v: dict[str, Any]) -> dict[str, Any]:
         for p in v:
-            _check_path(p)
+            dotted_path(p)
         return v
 
     @field_validator("grid")
@@ -81,7 +82,7 @@ class SweepSpec(BaseModel):
         if not v:
             raise ValueError("grid is empty: give at least one dotted path with a list of values")
         for p, values in v.items():
-            _check_path(p)
+            dotted_path(p)
             if not values:
                 raise ValueError(f"{p}: empty list of values")
             if len({repr(x) for x in values}) != len(values):
@@ -100,7 +101,7 @@ class SweepSpec(BaseModel):
             if not case:
                 raise ValueError(f"case {i} is empty")
             for p in case:
-                _check_path(p)
+                dotted_path(p)
             if set(case) != keys:
                 raise ValueError(
                     f"case {i} sets {sorted(case)} but case 0 sets {sorted(keys)}: every case must set the same paths"
