@@ -17,7 +17,7 @@ FIT_SET = {"statements": ["d15_trapezoid", "d15_step", "peak_acc_40", "breakdown
            "reasons": {"d15_trapezoid": "the paper's number"}}
 
 
-def test_fit_recovers_a_planted_configuration_and_scores_the_held_out_statements(tmp_path, sens_client,
+def test_fit_recovers_a_planted_configuration_and_scores_the_held_out_statements(tmp_path, dask_client,
                                                                                  monkeypatch):
     study = write_study(tmp_path, {
         "parameters": {n: {"range": [0.0, 1.0], "paths": {f"params.{n}": {}}} for n in PLANTED},
@@ -28,7 +28,7 @@ def test_fit_recovers_a_planted_configuration_and_scores_the_held_out_statements
         fit_set=FIT_SET)
     out = tmp_path / "out"
     code = run_cli(monkeypatch, ["sensitivity", str(study), "--out", str(out), "--scheduler",
-                                 sens_client.scheduler.address, "--runner", "sens_runners:paper_runner",
+                                 dask_client.scheduler.address, "--runner", "sens_runners:paper_runner",
                                  "--no-progress"])
     assert code == 0
     res = json.loads((out / "paper" / "fit.json").read_text())

@@ -20,7 +20,7 @@ def _indices(path):
         return {(r["output"], r["parameter"]): r for r in csv.DictReader(fh)}
 
 
-def test_morris_mu_star_of_a_linear_function_is_coefficient_times_range(tmp_path, sens_client, monkeypatch):
+def test_morris_mu_star_of_a_linear_function_is_coefficient_times_range(tmp_path, dask_client, monkeypatch):
     """Elementary effects of y = 10 + sum c_i x_i are c_i (b_i - a_i) per full range,
     whatever the trajectory: mu* = |c_i| (b_i - a_i), mu = c_i (b_i - a_i), sigma = 0."""
     study = write_study(tmp_path, {
@@ -30,7 +30,7 @@ def test_morris_mu_star_of_a_linear_function_is_coefficient_times_range(tmp_path
                     "outputs": ["trapezoid.band.EF"]}]})
     out = tmp_path / "out"
     code = run_cli(monkeypatch, ["sensitivity", str(study), "--out", str(out), "--scheduler",
-                                 sens_client.scheduler.address, "--runner", "sens_runners:linear_runner",
+                                 dask_client.scheduler.address, "--runner", "sens_runners:linear_runner",
                                  "--no-progress"])
     assert code == 0
     idx = _indices(out / "screening" / "indices.csv")
@@ -68,13 +68,13 @@ def _ishigami(tmp_path, client, monkeypatch, samples: int) -> dict:
             for n in ISHIGAMI_S1}
 
 
-def test_sobol_indices_of_the_ishigami_function_match_the_analytic_values(tmp_path, sens_client, monkeypatch):
+def test_sobol_indices_of_the_ishigami_function_match_the_analytic_values(tmp_path, dask_client, monkeypatch):
     """Ishigami (a = 7, b = 0.1) on [-pi, pi]^3: S1 = 0.314, 0.442, 0; ST = 0.558, 0.442,
     0.244 (Saltelli et al., Global Sensitivity Analysis: The Primer, 2008). With N = 128
     (640 runs) each estimate lies within 1.5x its bootstrap 95 % half-width (+0.02) of the
     analytic value, and those half-widths are small enough (< 0.25) to tell the
     parameters apart (outputs shuffled between points give ST of about 1 each)."""
-    got = _ishigami(tmp_path, sens_client, monkeypatch, 128)
+    got = _ishigami(tmp_path, dask_client, monkeypatch, 128)
     for n in ISHIGAMI_S1:
         g = got[n]
         assert g["S1_conf"] < 0.25 and g["ST_conf"] < 0.25
@@ -83,9 +83,9 @@ def test_sobol_indices_of_the_ishigami_function_match_the_analytic_values(tmp_pa
 
 
 @pytest.mark.slow
-def test_sobol_indices_of_the_ishigami_function_to_three_hundredths(tmp_path, sens_client, monkeypatch):
+def test_sobol_indices_of_the_ishigami_function_to_three_hundredths(tmp_path, dask_client, monkeypatch):
     """As above with N = 1024 (5120 runs): every index within 0.03 of the analytic value."""
-    got = _ishigami(tmp_path, sens_client, monkeypatch, 1024)
+    got = _ishigami(tmp_path, dask_client, monkeypatch, 1024)
     for n in ISHIGAMI_S1:
         assert got[n]["S1"] == pytest.approx(ISHIGAMI_S1[n], abs=0.03)
         assert got[n]["ST"] == pytest.approx(ISHIGAMI_ST[n], abs=0.03)

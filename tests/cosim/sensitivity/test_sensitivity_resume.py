@@ -43,11 +43,11 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 
 
 def test_an_interrupted_study_resumes_without_recomputing_and_a_changed_one_is_refused(
-        tmp_path, sens_client, monkeypatch, capsys):
+        tmp_path, dask_client, monkeypatch, capsys):
     log = tmp_path / "calls.log"
     study = _study(tmp_path, log)
     out = tmp_path / "out"
-    assert run_cli(monkeypatch, _argv(study, out, sens_client)) == 0
+    assert run_cli(monkeypatch, _argv(study, out, dask_client)) == 0
     n = _calls(log)
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     # 4 trajectories x (3 + 1) points; trajectories may share points, each run once
@@ -63,18 +63,18 @@ def test_an_interrupted_study_resumes_without_recomputing_and_a_changed_one_is_r
             f.unlink()
         (out / "cases" / r["case"]).rmdir()
     (out / "screening" / "indices.csv").unlink()
-    assert run_cli(monkeypatch, _argv(study, out, sens_client)) == 2  # without --resume: refused
+    assert run_cli(monkeypatch, _argv(study, out, dask_client)) == 2  # without --resume: refused
     assert "--resume" in capsys.readouterr().err
-    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--resume")) == 0
+    assert run_cli(monkeypatch, _argv(study, out, dask_client, "--resume")) == 0
     assert _calls(log) == n + (n - 9)  # only the missing cases ran
     assert (out / "screening" / "indices.csv").read_bytes() == indices
     # the same study resumed again: nothing runs
-    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--resume")) == 0
+    assert run_cli(monkeypatch, _argv(study, out, dask_client, "--resume")) == 0
     assert _calls(log) == 2 * n - 9
     # a changed range: refused before anything is written, naming what changed
     before = _snapshot(out)
     changed = _study(tmp_path, log, x1=(0.0, 3.0))
-    assert run_cli(monkeypatch, _argv(changed, out, sens_client, "--resume")) == 2
+    assert run_cli(monkeypatch, _argv(changed, out, dask_client, "--resume")) == 2
     err = capsys.readouterr().err
     assert "parameters.x1" in err and "choose another --out" in err
     assert _snapshot(out) == before and _calls(log) == 2 * n - 9
@@ -84,7 +84,7 @@ def test_an_interrupted_study_resumes_without_recomputing_and_a_changed_one_is_r
     data = yaml.safe_load(base.read_text())
     data["params"]["x3"] = 1.0
     base.write_text(yaml.safe_dump(data))
-    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--resume")) == 2
+    assert run_cli(monkeypatch, _argv(study, out, dask_client, "--resume")) == 2
     assert "scenario trapezoid" in capsys.readouterr().err
 
 
@@ -125,7 +125,7 @@ def test_a_killed_study_resumes_without_recomputing(tmp_path):
     assert (out / "screening" / "indices.csv").exists()
 
 
-def test_only_runs_the_named_stage_and_a_later_resume_keeps_the_earlier_ones(tmp_path, sens_client, monkeypatch, capsys):
+def test_only_runs_the_named_stage_and_a_later_resume_keeps_the_earlier_ones(tmp_path, dask_client, monkeypatch, capsys):
     """--only second: the first stage's cases are never run; then --resume --only first runs
     it, the second's indices unchanged (the same design and cases), and the index lists both."""
     log = tmp_path / "calls.log"
@@ -137,14 +137,14 @@ def test_only_runs_the_named_stage_and_a_later_resume_keeps_the_earlier_ones(tmp
                    {"type": "morris", "name": "second", "trajectories": 3, "levels": 4, "seed": 6}]},
         base_extra={"log_dir": str(log.parent), "sleep_s": 0.0})
     out = tmp_path / "out"
-    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--only", "second")) == 0
+    assert run_cli(monkeypatch, _argv(study, out, dask_client, "--only", "second")) == 0
     assert not (out / "first").exists() and (out / "second" / "indices.csv").exists()
     n_second = _calls(log)
     second = (out / "second" / "indices.csv").read_bytes()
-    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--only", "first", "--resume")) == 0
+    assert run_cli(monkeypatch, _argv(study, out, dask_client, "--only", "first", "--resume")) == 0
     assert (out / "first" / "indices.csv").exists() and (out / "second" / "indices.csv").read_bytes() == second
     assert _calls(log) > n_second  # the first stage's own points ran now
     index = (out / "report.md").read_text()
     assert "[first/report.md]" in index and "[second/report.md]" in index
-    assert run_cli(monkeypatch, _argv(study, out, sens_client, "--only", "third", "--resume")) == 2
+    assert run_cli(monkeypatch, _argv(study, out, dask_client, "--only", "third", "--resume")) == 2
     assert "first, second" in capsys.readouterr().err
