@@ -97,3 +97,14 @@ def test_the_shipped_plan_names_existing_sweeps():
     folders = plan_folders(files, Path("runs/sweeps"))
     assert folders["diameter"] == Path("runs/sweeps/pipe-diameter")
     assert folders["check:d = 1.5 mm at smaller macro steps"] == Path("runs/sweeps/checks/d15-macro-step")
+
+
+def test_run_options_without_run_and_a_bad_worker_count_are_exit_2(plan, tmp_path, capsys):
+    """--resume / --workers belong to --run; --workers 0 is refused before any sweep is expanded."""
+    out = tmp_path / "results"
+    assert cli.main(["compare", "--results", str(out), "--resume", "--out", str(tmp_path / "x.md")]) == 2
+    assert "--run PLAN" in capsys.readouterr().err
+    assert cli.main(["compare", "--run", str(plan), "--workers", "0", "--results", str(out),
+                     "--out", str(tmp_path / "x.md")]) == 2
+    assert "--workers 0: need at least 1" in capsys.readouterr().err
+    assert not out.exists() and not (tmp_path / "x.md").exists()
