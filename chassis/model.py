@@ -46,7 +46,7 @@ import tempfile
 import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 import pybullet as pb
@@ -58,7 +58,7 @@ from chassis.track_band import BandGeometry, band_forces, convex_vertices
 from chassis.track_chain import ChainImpl, ChainNumba
 from chassis.urdf import JOINT_PITCH, JOINT_WHEEL0, JOINT_X, JOINT_Z, hull_urdf
 
-__all__ = ["TrackedChassis", "Variable", "ChassisState"]
+__all__ = ["TrackedChassis", "Variable", "ChassisState", "ChassisKernel"]
 
 _N_HULL_JOINTS = 9  # x, z, pitch, six wheels
 # state vector layout: X, Z, pitch, vx, vz, w, q1..q6, qd1..qd6; joint order x, z, pitch, wheels
@@ -107,6 +107,21 @@ _OUTPUT_NAMES = frozenset(v.name for v in _VARIABLES if v.causality == "output")
 _OUT_INDEX = {n: k for k, n in enumerate(OUT)}
 if [v.name for v in _VARIABLES if v.causality == "output"] != OUT:  # one order for both
     raise ImportError("chassis.band_dynamics.OUT does not list the chassis outputs in their order")
+
+
+class ChassisKernel(NamedTuple):
+    """TrackedChassis.kernel(): module (defines kstep / kout, chassis.kernel), state (the work
+    vector), fpar / ipar (constants), inputs (the force inputs, a view of the state), input and
+    output slots by name, number of outputs."""
+
+    module: str
+    state: np.ndarray
+    fpar: np.ndarray
+    ipar: np.ndarray
+    inputs: np.ndarray
+    input_slots: dict
+    output_slots: dict
+    n_outputs: int
 
 
 class ChassisState:
@@ -415,6 +430,25 @@ class TrackedChassis:
     def time_s(self) -> float:
         """Simulated time since construction: steps x physics_step_s (s)."""
         return self._steps * self._h
+
+    def kernel(self) -> ChassisKernel | None:
+        """The numba chassis as compiled functions on its own arrays (chassis.kernel), for a
+        master that steps it from a compiled loop; None on PyBullet or under an input law.
+        The arrays are the chassis' own (a step through them is a do_step); afterwards call
+        ``advanced(seconds)`` so time_s counts the steps taken there."""
+        if self._dyn is None or self._law is not None:
+            return None
+        from chassis.kernel import pack
+
+        d = self._dyn
+        ints = d.ipar if self.track == "band" else d.convex
+        fp, ip = pack(self.track, d.par, d.road, ints, self._h)
+        return ChassisKernel("chassis.kernel", d.work, fp, ip, d.work[W_U:W_U + 7], dict(_INPUT_INDEX),
+                             dict(_OUT_INDEX), len(OUT))
+
+    def advanced(self, seconds: float) -> None:
+        """Count ``seconds`` (s, whole physics steps) stepped through :meth:`kernel`'s arrays."""
+        self._steps += int(round(seconds / self._h))
 
     def get_state(self) -> ChassisState:
         """Save the whole state (PyBullet world + held inputs + measured accelerations).

@@ -266,6 +266,24 @@ class Core:
         self.fast_ok = all(m == 1 for m in self._sub)
         self._steppers = [_stepper(u) for u in self.units]
 
+    # the master's compiled loop (cosim.algorithms.compiled) reads the topology through these
+    @property
+    def correction_applied(self) -> bool:
+        """Whether an energy correction changes the inputs (not only measured)."""
+        return self._apply_correction
+
+    def event_names(self, u: int) -> list[str]:
+        """Unit u's event-written inputs (not connected), in their column order."""
+        return list(self._ev_names[u])
+
+    def port_wiring(self) -> list[PortWiring]:
+        """The power ports in slots (the order of ``ports`` and of the energy columns)."""
+        return list(self._wiring)
+
+    def port_energies(self) -> tuple[list[float], list[float]]:
+        """Each port's last step residual and running total (J)."""
+        return list(self._port_step), list(self._port_total)
+
     def event_slot(self, u: int, variable: str) -> int:
         """Slot of an event-written input of unit u (for :meth:`write_event`)."""
         return self._ev_slot[u][variable]

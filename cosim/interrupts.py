@@ -6,7 +6,7 @@ into fmi2Fatal, so a Ctrl-C was reported as a failed FMU about one time in three
 SIGTERM (what `timeout` and batch schedulers send) killed the process with no summary.
 Here both signals set a pending interrupt while a run's master loop is going (a
 :class:`StepBoundary` observer is started) and the observer raises KeyboardInterrupt at
-the next communication point, outside every unit; the master then ends the run as
+the next communication point handed to the observers (per block of rows), outside every unit; the master then ends the run as
 ``interrupted`` and the caller saves what was computed. Outside a master loop the
 interrupt is raised at once. Later signals are ignored until the command returns, so
 they cannot cut the saving of partial results short (SIGKILL still ends everything).
@@ -71,6 +71,12 @@ class StepBoundary(Observer):
         _state["loops"] += 1
 
     def observe(self, n: int, t: float, row: list[Any]) -> None:
+        if _state["pending"]:
+            _deliver(_state["pending"])
+
+    def observe_block(self, rows: Any) -> None:
+        """After a block of steps (block_rows, 256 by default: a few ms of wall time; the
+        compiled loop returns to Python only between blocks)."""
         if _state["pending"]:
             _deliver(_state["pending"])
 

@@ -37,6 +37,9 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
+from cosim.algorithms.compiled import FAIL_FIRST, CompiledCoupling, build_coupling
 from cosim.algorithms.correction import EnergyCorrection
 from cosim.algorithms.extrapolation import extrapolation_order
 from cosim.algorithms.registry import make_algorithm
@@ -188,6 +191,10 @@ class Master:
     time), so observers get rows there (the ride metric samples on it); it must then be a
     whole multiple of macro_step. Fixed-step algorithms land on it when it is a multiple of
     their step.
+    compiled: run the whole loop compiled (cosim.algorithms.compiled) where the units offer
+    compiled kernels, the algorithm a compiled plan and every observer takes blocks (same
+    arithmetic, same rows); False: always step the units through their interface.
+    ``RunResult.algorithm["compiled_loop"]`` says which ran (and why not).
 
     Variable step (an algorithm with ``variable_step = True``, e.g. ``adaptive``):
     macro_step is the base tick; time is t0 + k * macro_step from the integer tick
@@ -212,6 +219,7 @@ class Master:
         feedthrough: Sequence[str] | str = (),
         block_rows: int = 256,
         output_interval: float | None = None,
+        compiled: bool = True,
     ) -> None:
         if not (isinstance(macro_step, (int, float)) and math.isfinite(macro_step) and macro_step > 0):
             raise BadInput(f"macro_step must be a positive number of seconds, got {macro_step!r}", field="macro_step")
@@ -231,6 +239,7 @@ class Master:
         if not isinstance(block_rows, int) or block_rows < 1:
             raise BadInput(f"block_rows {block_rows!r} must be an integer >= 1", field="block_rows")
         self.block_rows = block_rows
+        self.compiled = bool(compiled)
         self.substeps = dict(substeps or {})
         for name, m in self.substeps.items():
             if name not in system.variables:
@@ -323,6 +332,8 @@ class Master:
         blocks: _Blocks | None = None
         frozen = False
         row_ob = None  # a single-row observer that raised on the row last captured
+        compiled_ran = False  # the loop ran compiled (cosim.algorithms.compiled)
+        self._compiled_note = "not reached"
         tripped: int | None = None  # rows up to where a block observer stopped the run
         units = self.system.units
         started: list[Any] = []
@@ -374,6 +385,14 @@ class Master:
             for e in self.events:
                 u = core.unit_names.index(e.unit)
                 events.append((self._event_step(e), u, core.event_slot(u, e.variable), e.value))
+            coupling, why = None, "off (Master(compiled=False))"
+            if self.compiled:
+                if observers:
+                    why = "a single-row observer (without observe_block)"
+                else:
+                    coupling, why = build_coupling(core, self.algorithm.compiled_plan(core), units,
+                                                   [(core.unit_names.index(e.unit), e.variable) for e in self.events])
+            self._compiled_note = why if coupling is None else ""
             ev_i, n_ev = 0, len(events)
             do_step = self.algorithm.do_step
             fast = None
@@ -387,7 +406,10 @@ class Master:
             gc.freeze()
             frozen = True
             loop0, cpu0 = _time.perf_counter(), _time.process_time()
-            if self.variable_step:
+            if coupling is not None:
+                compiled_ran = True
+                self._run_compiled(coupling, core, n_total, progress, blocks)
+            elif self.variable_step:
                 def emit(step: int, t1: float) -> None:
                     """One row at t1 after step number ``step``: captured for the block
                     observers, handed to the single-row ones."""
@@ -406,7 +428,7 @@ class Master:
                         row_ob = None
 
                 self._run_variable(core, events, n_total, progress, emit)
-            for n in range(0 if self.variable_step else n_total):
+            for n in range(0 if self.variable_step or coupling is not None else n_total):
                 t = t0 + n * h
                 if n == compile_at and compile_fast is not None:
                     fast = compile_fast(core)
@@ -431,7 +453,7 @@ class Master:
                         row_ob = ob
                         ob.observe(n + 1, t1, row)
                     row_ob = None
-            n = progress[0] if self.variable_step else n_total
+            n = progress[0] if self.variable_step or compiled_ran else n_total
             blocks.deliver()
             loop1, cpu1 = _time.perf_counter(), _time.process_time()
         except _Tripped as exc:
@@ -447,7 +469,7 @@ class Master:
             status, message, error = "failed", f"{type(exc).__name__}: {exc}", exc
         if frozen:
             gc.unfreeze()
-        if self.variable_step and tripped is None:
+        if (self.variable_step or compiled_ran) and tripped is None:
             n = progress[0]
         if blocks is not None and status != "completed":
             # the rows captured before the failure still reach the block observers; a
@@ -465,7 +487,7 @@ class Master:
                 tripped = n
             except Exception:  # noqa: BLE001 - the first error is the one to report
                 pass
-        if self.variable_step:
+        if self.variable_step or compiled_ran:
             ticks = progress[1]
             if tripped is not None and tripped < progress[0]:
                 # a block observer stopped the run at an earlier row: the time of that row
@@ -482,7 +504,8 @@ class Master:
             wall_time_s=_time.perf_counter() - wall0,
             message=message,
             error=error,
-            algorithm=self.algorithm.describe(),
+            algorithm={**self.algorithm.describe(), "compiled_loop": compiled_ran,
+                       **({"compiled_loop_not_used": self._compiled_note} if not compiled_ran else {})},
             extrapolation=self.extrapolation,
             loop_time_s=((loop1 or _time.perf_counter()) - loop0) if loop0 is not None else 0.0,
             loop_cpu_s=((cpu1 or _time.process_time()) - cpu0) if cpu0 is not None else 0.0,
@@ -536,6 +559,42 @@ class Master:
             progress[0], progress[1] = n, k
             emit(n, t0 + k * h)
 
+    def _run_compiled(self, cc: CompiledCoupling, core: Core, k_end: int, progress: list[int],
+                      blocks: "_Blocks") -> None:
+        """The loop compiled (cosim.algorithms.compiled): chunks of at most block_rows steps,
+        each ending at the next event tick or the end, its rows handed to the block observers;
+        progress: [steps, ticks], updated per chunk. The units get their arrays back at the
+        end, also after a failure or Ctrl-C (between chunks)."""
+        h, t0 = self.h, self.t0
+        grid = self._grid_ticks if self.variable_step else 0
+        events = [(self._event_step(e), core.unit_names.index(e.unit), e.variable, e.value) for e in self.events]
+        ev_i, n_ev = 0, len(events)
+        ncol = len(core.columns())
+        k = steps = 0
+        blocks.deliver()  # the t0 row, captured before the loop
+        try:
+            while k < k_end:
+                while ev_i < n_ev and events[ev_i][0] <= k:
+                    _, u, var, value = events[ev_i]
+                    cc.write_event(u, var, value)
+                    ev_i += 1
+                limit = k_end
+                if ev_i < n_ev and events[ev_i][0] < limit:
+                    limit = events[ev_i][0]
+                rows = np.empty((self.block_rows, ncol))
+                status, r, k = cc.run_chunk(t0, h, k, limit, grid, rows)
+                steps += r
+                progress[0], progress[1] = steps, k
+                if r:
+                    block = rows[:r]
+                    block.flags.writeable = False
+                    blocks.deliver(block)
+                if status >= FAIL_FIRST:
+                    raise cc.error(status, t0 + k * h)
+        finally:
+            cc.finish(h)
+            self.algorithm.adopt_compiled(cc.counters())
+
     def _event_step(self, e: Event) -> int:
         k = (e.time_s - self.t0) / self.h
         return max(0, int(math.ceil(k - 1e-9)))
@@ -558,12 +617,13 @@ class _Blocks:
         self.core, self.observers = core, observers
         self.delivered = 0  # rows handed on so far (row 0 is t0)
 
-    def deliver(self, without_last: set[int] = frozenset()) -> None:
-        """Hand on the rows captured since the last call; without_last: ids of observers that
-        get them without the last row."""
+    def deliver(self, rows: "np.ndarray | None" = None, without_last: set[int] = frozenset()) -> None:
+        """Hand on the rows captured since the last call (or ``rows``, a read-only block the
+        compiled loop wrote); without_last: ids of observers that get them without the last row."""
         if not self.observers:
             return
-        rows = self.core.take_block()
+        if rows is None:
+            rows = self.core.take_block()
         if rows is None:
             return
         n0 = self.delivered

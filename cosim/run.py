@@ -370,7 +370,7 @@ def run_scenario(
         master = Master(system, macro_step=m.macro_step_s, algorithm=m.algorithm.build(scenario.stepping_order()),
                         start_time=m.start_time_s, extrapolation=m.extrapolation, correction=correction,
                         observers=obs, events=asm.events(), substeps=asm.substeps, feedthrough=m.feedthrough,
-                        output_interval=scenario.outputs.ride_sample_s)
+                        output_interval=scenario.outputs.ride_sample_s, compiled=m.compiled_loop)
         result = master.run(t_end=m.end_time_s)
     finally:
         if asm is not None:

@@ -70,6 +70,7 @@ from cosim.algorithms.stepping import Algorithm, AlgorithmSpec
 from cosim.errors import BadInput, CapabilityError
 
 if TYPE_CHECKING:
+    from cosim.algorithms.compiled import CouplingPlan
     from cosim.core import Core
     from cosim.master import System
 
@@ -279,6 +280,34 @@ class Adaptive(Algorithm):
         self.smallest_s = hh if not hh >= self.smallest_s else self.smallest_s
         self.largest_s = hh if not hh <= self.largest_s else self.largest_s
         return hh
+
+    def compiled_plan(self, core: "Core") -> "CouplingPlan | None":
+        """Gauss-seidel coupling with the misfit error runs compiled (cosim.algorithms.compiled)."""
+        if self.coupling != "gauss-seidel" or self.error != "misfit" or core.n_units != 2:
+            return None
+        from cosim.algorithms.compiled import CouplingPlan
+
+        if self._tick == 0.0:
+            self._ticks(core)
+        lo, hi, nxt = self._m
+        return CouplingPlan("adaptive", first=self._r, tolerance=self.tolerance, abs_tolerance=self.abs_tolerance,
+                            allowed=list(self._allowed), lo=lo, hi=hi, proposal=nxt, eps_prev=self._eps_prev,
+                            safety=self.safety, min_change=self.min_change, max_change=self.max_change,
+                            i_gain=self.i_gain, p_gain=self.p_gain, rollback=self.rollback,
+                            reference_s=self.max_step_s)
+
+    def adopt_compiled(self, counters: dict) -> None:
+        self.steps += counters["steps"]
+        self.rejected += counters["rejected"]
+        self.forced += counters["forced"]
+        for mine, theirs, keep in (("smallest_s", counters["smallest_s"], min), ("largest_s", counters["largest_s"], max)):
+            old = getattr(self, mine)
+            if theirs == theirs:  # not NaN: the loop took a step
+                setattr(self, mine, theirs if old != old else keep(old, theirs))
+        self._m[2] = counters["proposal"]
+        self._eps_prev = counters["eps_prev"]
+        if counters["steps"]:
+            self._h_prev = counters["h_prev"]
 
     def _propose(self, m: int, eps: float, lo: int, hi: int, rejected: bool) -> None:
         """The next proposal (ticks, a real number) after a step of m ticks with estimate eps

@@ -28,6 +28,7 @@ from cosim.errors import BadInput, CapabilityError
 from cosim.spec import SpecModel
 
 if TYPE_CHECKING:
+    from cosim.algorithms.compiled import CouplingPlan
     from cosim.core import Core
     from cosim.master import System
 
@@ -139,6 +140,14 @@ class Algorithm:
         asks once the extrapolation history is full and when core.fast_ok)."""
         return None
 
+    def compiled_plan(self, core: "Core") -> "CouplingPlan | None":
+        """How this algorithm steps, for the master's compiled loop
+        (cosim.algorithms.compiled), or None: it steps through ``do_step`` only."""
+        return None
+
+    def adopt_compiled(self, counters: dict) -> None:
+        """Take over the state a compiled loop left (its ``counters()``)."""
+
     def describe(self) -> dict:
         return {"name": self.name}
 
@@ -189,6 +198,11 @@ class GaussSeidel(Algorithm):
 
     def compile(self, core: "Core"):
         return core.compile_fast(self._seq, True)
+
+    def compiled_plan(self, core: "Core") -> "CouplingPlan | None":
+        from cosim.algorithms.compiled import CouplingPlan
+
+        return CouplingPlan("fixed", first=self._seq[0]) if len(self._seq) == 2 else None
 
     def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
         advance, read, publish = core.advance, core.read, core.publish

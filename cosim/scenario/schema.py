@@ -223,6 +223,10 @@ class MasterSpec(SpecModel):
     energy_correction: bool = Field(False, description="NEPCE-style correction of power exchanged at force/velocity ports")
     start_time_s: float = Field(0.0, ge=0)
     end_time_s: float = Field(gt=0, description="end of the run (s)")
+    compiled_loop: bool = Field(True, description="run the coupling loop compiled where the units offer compiled "
+                                "kernels (the numba chassis, this project's FMU) and the algorithm has a compiled form "
+                                "(gauss-seidel, adaptive gauss-seidel/misfit): same arithmetic, same rows; false: "
+                                "step every unit through its interface (FMI) each step")
     feedthrough: Union[Literal["auto"], list[str]] = Field(
         "auto", description="units whose outputs depend directly on their inputs (re-read after each step with "
         "the inputs at the step's end); 'auto' = as the units declare (the FMU: from its ModelStructure); [] = none")

@@ -20,8 +20,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Literal, Protocol, runtime_checkable
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol, runtime_checkable
 
 __all__ = [
     "Causality",
@@ -31,6 +31,7 @@ __all__ = [
     "VariableInfo",
     "Unit",
     "UnitBase",
+    "UnitKernel",
 ]
 
 Causality = Literal["input", "output", "parameter", "local", "independent", "calculatedParameter", "structuralParameter"]
@@ -97,6 +98,35 @@ class Unit(Protocol):
     def terminate(self) -> None: ...
 
 
+@dataclass
+class UnitKernel:
+    """A unit's model as compiled functions on flat arrays, for the master's compiled loop.
+
+    module: an importable module defining numba functions ``kstep(st, fp, ip, u, h, t) -> int``
+    (advance ``st`` from t over h (s) on the inputs ``u``; 0 ok, else the step failed) and
+    ``kout(st, fp, ip, u, y)`` (outputs into ``y``); state: float64, everything a step
+    changes (a copy restores it exactly); fpar / ipar: float64 / int64 constants; inputs:
+    float64, every input the model holds (Booleans as 0/1), possibly a view of state;
+    input_slots / output_slots: variable name -> index in inputs / y; n_outputs: len(y);
+    files: the source files the module's compiled code depends on (the loop's cache key);
+    finite_inputs: the unit refuses non-finite inputs (the loop then stops with its error);
+    commit(seconds): called once after the loop stepped the arrays for ``seconds`` (s) so the
+    unit's own object agrees with them again (e.g. an FMU takes the state back).
+    """
+
+    module: str
+    state: Any
+    fpar: Any
+    ipar: Any
+    inputs: Any
+    input_slots: dict[str, int]
+    output_slots: dict[str, int]
+    n_outputs: int
+    files: tuple = ()
+    finite_inputs: bool = False
+    commit: Callable[[float], None] = field(default=lambda seconds: None)
+
+
 class UnitBase(ABC):
     """Convenience base: implements the optional fast paths on top of get/set.
 
@@ -155,6 +185,11 @@ class UnitBase(ABC):
 
     def terminate(self) -> None:
         """End the simulation and release resources; idempotent."""
+
+    def compiled_kernel(self) -> UnitKernel | None:
+        """The model as compiled functions for the master's compiled loop (after
+        ``initialize``), or None: the master then steps this unit through ``step``."""
+        return None
 
     # --- fast paths (override for speed) -------------------------------------------
     def make_stepper(self) -> Callable[[float, float], None]:

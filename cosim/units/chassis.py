@@ -14,12 +14,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cosim.errors import UnitError
-from cosim.units.base import InputLaw, UnitBase, Value, VariableInfo
+from cosim.units.base import InputLaw, UnitBase, UnitKernel, Value, VariableInfo
 
 __all__ = ["ChassisUnit"]
 
@@ -184,6 +185,19 @@ class ChassisUnit(UnitBase):
             self.chassis.do_step(t, h)
         except (ValueError, RuntimeError, ArithmeticError) as exc:
             raise self._fail("do_step", exc) from exc
+
+    def compiled_kernel(self) -> UnitKernel | None:
+        """The numba chassis' arrays and kernels (chassis.kernel), None on PyBullet or for a
+        chassis object without ``kernel()``."""
+        make = getattr(self.chassis, "kernel", None)
+        k = make() if make is not None else None
+        if k is None:
+            return None
+        import chassis as pkg
+
+        files = tuple(sorted(Path(pkg.__file__).parent.glob("*.py")))
+        return UnitKernel(k.module, k.state, k.fpar, k.ipar, k.inputs, dict(k.input_slots), dict(k.output_slots),
+                          k.n_outputs, files, finite_inputs=True, commit=self.chassis.advanced)
 
     def save_state(self) -> object:
         return self.chassis.get_state()

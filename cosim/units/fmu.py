@@ -27,13 +27,18 @@ from __future__ import annotations
 import atexit
 import collections
 import ctypes
+import importlib
+import json
 import operator
 import os
 import shutil
+import sys
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from cosim.connections import closest
 from cosim.errors import BadInput, FMICallError, FMUError, UnitError
@@ -41,7 +46,7 @@ from cosim.fmi.calls import STATUS, value_call
 from cosim.fmi.description import read_description, read_fmu_variables, variable_infos
 from cosim.startup import light_blas_check
 from cosim.units import fmu_exit as _fmu_exit
-from cosim.units.base import UnitBase, Value, VariableInfo
+from cosim.units.base import UnitBase, UnitKernel, Value, VariableInfo
 
 __all__ = ["FMUUnit", "read_fmu_variables"]
 
@@ -142,6 +147,7 @@ class FMUUnit(UnitBase):
         self.log: collections.deque[str] = collections.deque(maxlen=20)
         self._fmu = None
         self._c = None
+        self._unzip: str | None = None
         self._t = 0.0
         self._initialized = False
         self._broken = 0  # 3: an FMI call returned Error, 4: Fatal
@@ -253,7 +259,7 @@ class FMUUnit(UnitBase):
     def setup(self, start_time: float) -> None:
         if self._c is not None:
             raise UnitError(f"{self.name}: setup called twice (one run per unit)", unit=self.name)
-        unzip = _extract(self.path)
+        unzip = self._unzip = _extract(self.path)
         md = self.md
         light_blas_check()  # a Python FMU's numba kernels load in this process (cosim.startup)
         self._t = float(start_time)
@@ -498,6 +504,69 @@ class FMUUnit(UnitBase):
                 cache.clear()
             fn = cache[(kind, names)] = make(list(names))
         return fn
+
+    # --- compiled loop ---------------------------------------------------------------------
+    def compiled_kernel(self) -> UnitKernel | None:
+        """Our hydropneumatic FMU's own bundled physics as compiled functions, on its state.
+
+        Only for an FMU that carries the physics package with a ``kernel`` module in its
+        resources (manifest.json's ``physics_package``, the FMU built by fmus.build), FMI 2.0,
+        initialised, able to serialize its state; None otherwise (any other FMU is stepped
+        through FMI). The state, inputs and parameters cross by FMI's own state
+        serialization (fmi2SerializeFMUstate: the slave's JSON of its arrays), and go back
+        the same way in ``commit``, so the instance is the one a plain FMI run would leave."""
+        md = self.md
+        if (self.fmi3 or not self._initialized or self._broken or self._unzip is None
+                or not md.coSimulation.canSerializeFMUstate):
+            return None
+        try:
+            manifest = json.loads(Path(self._unzip, "resources", "manifest.json").read_text())
+            pkg = manifest["physics_package"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+        if pkg not in sys.modules:  # the slave imports its physics when instantiated
+            return None
+        try:
+            kernel = importlib.import_module(f"{pkg}.kernel")
+            interface = importlib.import_module(f"{pkg}.interface")
+            layout = importlib.import_module(f"{pkg}.layout")
+        except ImportError:  # an FMU built before the physics had a kernel module
+            return None
+        d = json.loads(self._serialized_state())
+        st = np.array(d["state"], dtype=np.float64)
+        fp = np.array(d["par"], dtype=np.float64)
+        u = np.array(d["inputs"], dtype=np.float64)
+
+        def commit(seconds: float) -> None:
+            self._set_serialized_state(json.dumps(
+                {"state": st.tolist(), "inputs": u.tolist(), "par": fp.tolist(), "initialized": True}).encode())
+
+        files = tuple(sorted(Path(kernel.__file__).parent.glob("*.py")))
+        return UnitKernel(f"{pkg}.kernel", st, fp, np.zeros(1, dtype=np.int64), u,
+                          {p.name: p.index for p in interface.INPUTS}, {p.name: p.index for p in interface.OUTPUTS},
+                          int(layout.N_OUTPUTS), files, commit)
+
+    def _serialized_state(self) -> bytes:
+        """The instance's state through fmi2GetFMUstate + fmi2SerializeFMUstate."""
+        state = self.save_state()
+        try:
+            size = ctypes.c_size_t()
+            self._call("fmi2SerializedFMUstateSize", self._c, state, ctypes.byref(size))
+            buf = (ctypes.c_char * size.value)()
+            self._call("fmi2SerializeFMUstate", self._c, state, buf, size)
+            return bytes(buf)
+        finally:
+            self.free_state(state)
+
+    def _set_serialized_state(self, data: bytes) -> None:
+        """fmi2DeSerializeFMUstate + fmi2SetFMUstate of bytes from :meth:`_serialized_state`."""
+        state = ctypes.c_void_p()
+        buf = (ctypes.c_char * len(data)).from_buffer_copy(data)
+        self._call("fmi2DeSerializeFMUstate", self._c, buf, ctypes.c_size_t(len(data)), ctypes.byref(state))
+        try:
+            self.restore_state(state)
+        finally:
+            self.free_state(state)
 
     # --- state -------------------------------------------------------------------------
     def save_state(self) -> object:
