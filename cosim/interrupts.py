@@ -6,7 +6,8 @@ into fmi2Fatal, so a Ctrl-C was reported as a failed FMU about one time in three
 SIGTERM (what `timeout` and batch schedulers send) killed the process with no summary.
 Here both signals set a pending interrupt while a run's master loop is going (a
 :class:`StepBoundary` observer is started) and the observer raises KeyboardInterrupt at
-the next communication point handed to the observers (per block of rows), outside every unit; the master then ends the run as
+the next communication point, outside every unit (in the master's compiled loop: after
+the block of steps it is in, a few ms); the master then ends the run as
 ``interrupted`` and the caller saves what was computed. Outside a master loop the
 interrupt is raised at once. Later signals are ignored until the command returns, so
 they cannot cut the saving of partial results short (SIGKILL still ends everything).
@@ -64,6 +65,9 @@ def handle_interrupts() -> Iterator[None]:
 class StepBoundary(Observer):
     """Raises a pending interrupt (Ctrl-C, SIGTERM) after a macro step, outside every unit."""
 
+    # reads no row: the compiled loop may call it once per block (cosim.master)
+    between_steps = True
+
     def needs(self, available: list[str]) -> list[str] | None:
         return []
 
@@ -74,11 +78,6 @@ class StepBoundary(Observer):
         if _state["pending"]:
             _deliver(_state["pending"])
 
-    def observe_block(self, rows: Any) -> None:
-        """After a block of steps (block_rows, 256 by default: a few ms of wall time; the
-        compiled loop returns to Python only between blocks)."""
-        if _state["pending"]:
-            _deliver(_state["pending"])
 
     def finish(self, result: Any) -> None:
         # a signal on the last step stays pending: the run is complete and is saved as such;

@@ -387,7 +387,7 @@ class Master:
                 events.append((self._event_step(e), u, core.event_slot(u, e.variable), e.value))
             coupling, why = None, "off (Master(compiled=False))"
             if self.compiled:
-                if observers:
+                if any(not getattr(ob, "between_steps", False) for ob in observers):
                     why = "a single-row observer (without observe_block)"
                 else:
                     coupling, why = build_coupling(core, self.algorithm.compiled_plan(core), units,
@@ -408,7 +408,7 @@ class Master:
             loop0, cpu0 = _time.perf_counter(), _time.process_time()
             if coupling is not None:
                 compiled_ran = True
-                self._run_compiled(coupling, core, n_total, progress, blocks)
+                self._run_compiled(coupling, core, n_total, progress, blocks, observers)
             elif self.variable_step:
                 def emit(step: int, t1: float) -> None:
                     """One row at t1 after step number ``step``: captured for the block
@@ -560,11 +560,13 @@ class Master:
             emit(n, t0 + k * h)
 
     def _run_compiled(self, cc: CompiledCoupling, core: Core, k_end: int, progress: list[int],
-                      blocks: "_Blocks") -> None:
+                      blocks: "_Blocks", between: list[Any]) -> None:
         """The loop compiled (cosim.algorithms.compiled): chunks of at most block_rows steps,
         each ending at the next event tick or the end, its rows handed to the block observers;
-        progress: [steps, ticks], updated per chunk. The units get their arrays back at the
-        end, also after a failure or Ctrl-C (between chunks)."""
+        between: observers reading no row (``between_steps``), called once after each chunk
+        with its last step and time (row None); progress: [steps, ticks], updated per chunk.
+        The units get their arrays back at the end, also after a failure or Ctrl-C (which
+        is seen between chunks)."""
         h, t0 = self.h, self.t0
         grid = self._grid_ticks if self.variable_step else 0
         events = [(self._event_step(e), core.unit_names.index(e.unit), e.variable, e.value) for e in self.events]
@@ -589,6 +591,8 @@ class Master:
                     block = rows[:r]
                     block.flags.writeable = False
                     blocks.deliver(block)
+                    for ob in between:
+                        ob.observe(steps, float(block[-1, 0]), None)
                 if status >= FAIL_FIRST:
                     raise cc.error(status, t0 + k * h)
         finally:

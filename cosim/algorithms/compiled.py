@@ -22,8 +22,8 @@ Time: t = t0 + k * tick from the integer tick counter k. Units and signs are the
 own; the rows follow ``cosim.core.Core.columns``.
 
 The loop's source is generated per pair of kernel modules (it calls them as globals so
-numba can inline and cache it) into $COSIM_CACHE_DIR/compiled (default
-~/.cache/hydrocosim), named by a digest of this source and every file the kernels
+numba can inline and cache it) into $COSIM_COMPILED_DIR (default
+~/.cache/hydrocosim/compiled), named by a digest of this source and every file the kernels
 depend on: an edited kernel never meets a stale cached loop.
 """
 from __future__ import annotations
@@ -289,7 +289,9 @@ def _source(first: str, second: str) -> str:
 
 
 def _cache_root() -> Path:
-    return Path(os.environ.get("COSIM_CACHE_DIR") or Path.home() / ".cache" / "hydrocosim") / "compiled"
+    """$COSIM_COMPILED_DIR or ~/.cache/hydrocosim/compiled (apart from COSIM_CACHE_DIR's FMU
+    builds: a loop is named by its digest, so every build of the same sources shares it)."""
+    return Path(os.environ.get("COSIM_COMPILED_DIR") or Path.home() / ".cache" / "hydrocosim" / "compiled")
 
 
 def loop_module(a: "UnitKernel", b: "UnitKernel") -> Any:

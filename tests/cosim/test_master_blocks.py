@@ -360,7 +360,8 @@ def test_shipped_trapezoid_with_the_skip_equals_the_full_refresh(monkeypatch):
 
     sc = apply_sets(load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "trapezoid.yaml"),
                     ["master.end_time_s=0.4", "outputs.ride_window_s=[0.0, null]",
-                     "master.algorithm={type: gauss-seidel}", "master.macro_step_s=5e-4", "master.feedthrough=auto"])
+                     "master.algorithm={type: gauss-seidel}", "master.macro_step_s=5e-4", "master.feedthrough=auto",
+                     "master.compiled_loop=false"])  # the Python path's refresh skip (the compiled loop: test_compiled.py)
     assert sc.master.algorithm.type == "gauss-seidel" and sc.master.extrapolation == "constant"
     from cosim.run import build_units
 
