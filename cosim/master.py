@@ -183,9 +183,9 @@ class Master:
     step-mean input (without this, such an output is only first-order accurate whatever
     the extrapolation). ``"auto"``: the units whose ``direct_feedthrough`` is True
     (FMUUnit reads it from ModelStructure; pythonfmu FMUs always say True);
-    block_rows: rows per block handed to block observers (``observe_block``; >= 1): a
-    divergence they detect stops the run at the end of the block, reported at the row
-    where it happened (module docstring).
+    block_rows: rows per block handed to block observers (``observe_block``; >= 1; default
+    256, the compiled loop's 2048): a divergence they detect stops the run at the end of
+    the block, reported at the row where it happened (module docstring).
     output_interval: s (> 0) or None; the output grid t0 + j * output_interval. A
     variable-step algorithm never steps over its points (nor over an event's or the end
     time), so observers get rows there (the ride metric samples on it); it must then be a
@@ -217,7 +217,7 @@ class Master:
         events: Sequence[Event] = (),
         substeps: Mapping[str, int] | None = None,
         feedthrough: Sequence[str] | str = (),
-        block_rows: int = 256,
+        block_rows: int | None = None,
         output_interval: float | None = None,
         compiled: bool = True,
     ) -> None:
@@ -236,9 +236,10 @@ class Master:
         self.correction = correction
         self.measure_energy = measure_energy
         self.observers = list(observers)
-        if not isinstance(block_rows, int) or block_rows < 1:
+        if block_rows is not None and (not isinstance(block_rows, int) or block_rows < 1):
             raise BadInput(f"block_rows {block_rows!r} must be an integer >= 1", field="block_rows")
-        self.block_rows = block_rows
+        self._block_rows = block_rows
+        self.block_rows = block_rows or 256
         self.compiled = bool(compiled)
         self.substeps = dict(substeps or {})
         for name, m in self.substeps.items():
@@ -572,6 +573,9 @@ class Master:
         events = [(self._event_step(e), core.unit_names.index(e.unit), e.variable, e.value) for e in self.events]
         ev_i, n_ev = 0, len(events)
         ncol = len(core.columns())
+        # larger blocks than the Python path's: the observers' per-block cost was a fifth of
+        # the compiled run at 256 rows; 2048 steps are ~50 ms, the latency of a Ctrl-C here
+        n_rows = self._block_rows or 2048
         k = steps = 0
         blocks.deliver()  # the t0 row, captured before the loop
         try:
@@ -583,7 +587,7 @@ class Master:
                 limit = k_end
                 if ev_i < n_ev and events[ev_i][0] < limit:
                     limit = events[ev_i][0]
-                rows = np.empty((self.block_rows, ncol))
+                rows = np.empty((n_rows, ncol))
                 status, r, k = cc.run_chunk(t0, h, k, limit, grid, rows)
                 steps += r
                 progress[0], progress[1] = steps, k

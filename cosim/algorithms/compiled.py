@@ -46,7 +46,7 @@ if TYPE_CHECKING:
     from cosim.core import Core
     from cosim.units.base import UnitKernel
 
-__all__ = ["CouplingPlan", "CompiledCoupling", "build_coupling", "FAIL_FIRST"]
+__all__ = ["CouplingPlan", "CompiledCoupling", "build_coupling", "generated_module", "FAIL_FIRST"]
 
 # status codes of the loop
 OK, FULL, FAIL_FIRST, FAIL_SECOND, NONFINITE_FIRST, NONFINITE_SECOND = range(6)
@@ -294,19 +294,18 @@ def _cache_root() -> Path:
     return Path(os.environ.get("COSIM_COMPILED_DIR") or Path.home() / ".cache" / "hydrocosim" / "compiled")
 
 
-def loop_module(a: "UnitKernel", b: "UnitKernel") -> Any:
-    """The generated loop module for kernels a (stepped first) and b: written once per
-    digest of its source and the kernels' files, imported (numba caches next to it)."""
-    src = _source(a.module, b.module)
-    h = hashlib.sha256(src.encode())
-    for f in sorted({Path(p) for p in (*a.files, *b.files)}):
+def generated_module(prefix: str, source: str, files: Sequence[Any]) -> Any:
+    """Import generated numba source as a module named ``prefix_<digest>``, the digest over the
+    source and the bytes of ``files`` (what its compiled code depends on): written once into
+    the cache folder (atomically), imported from there, so numba caches it next to it."""
+    h = hashlib.sha256(source.encode())
+    for f in sorted({Path(p) for p in files}):
         h.update(str(f.name).encode())
         try:
             h.update(f.read_bytes())
         except OSError:
             h.update(b"?")
-    digest = h.hexdigest()[:16]
-    name = f"cosim_coupled_{digest}"
+    name = f"{prefix}_{h.hexdigest()[:16]}"
     mod = sys.modules.get(name)
     if mod is not None:
         return mod
@@ -315,7 +314,7 @@ def loop_module(a: "UnitKernel", b: "UnitKernel") -> Any:
     if not path.exists():
         root.mkdir(parents=True, exist_ok=True)
         tmp = root / f".{name}.{os.getpid()}.tmp"
-        tmp.write_text(src)
+        tmp.write_text(source)
         os.replace(tmp, path)  # atomic: a concurrent process writes the same bytes
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
@@ -326,6 +325,11 @@ def loop_module(a: "UnitKernel", b: "UnitKernel") -> Any:
         del sys.modules[name]
         raise
     return mod
+
+
+def loop_module(a: "UnitKernel", b: "UnitKernel") -> Any:
+    """The generated loop module for kernels a (stepped first) and b."""
+    return generated_module("cosim_coupled", _source(a.module, b.module), (*a.files, *b.files))
 
 
 class CompiledCoupling:

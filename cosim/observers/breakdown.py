@@ -89,18 +89,48 @@ class Breakdowns(Observer):
         (on a sample grid, every row, as ``observe``)."""
         import numpy as np
 
-        if self.dt is not None:
-            for row in rows.tolist():
-                self.observe(0, row[0], row)
-            return
-
         times = rows[:, 0]
+        if self.dt is not None:
+            # observe's grid sampling for the whole block: each grid point g up to the last row
+            # (g <= t + tol) takes the first row reaching it if that row is at g, else the row
+            # before it (the previous block's last one for the first; none before any row)
+            dt = self.dt
+            tol = 1e-9 * dt
+            t_last = float(times[-1])
+            j_end = self._j
+            while self._t0 + j_end * dt <= t_last + tol:  # one pass per grid point of the block, no Python per row
+                j_end += 1
+            if j_end == self._j:
+                self._prev = rows[-1]
+                return
+            g = self._t0 + np.arange(self._j, j_end) * dt
+            at = np.searchsorted(times + tol, g, side="left")
+            on = np.abs(g - times[at]) <= tol
+            src = np.where(on, at, at - 1)
+            keep = src >= 0
+            if self._prev is None:
+                g, src = g[keep], src[keep]
+            block = rows if self._prev is None else np.vstack((rows, np.asarray(self._prev, dtype=float)[None, :]))
+            src = np.where(src < 0, len(block) - 1, src)  # -1: the previous block's last row
+            self._j = j_end
+            self._prev = rows[-1]
+            if len(g):
+                self._changes(block[src], g)
+            return
+        self._changes(rows, times)
+
+    def _changes(self, rows: Any, times: Any) -> None:
+        """Apply the end_stop flags of rows (a 2-D array) read at times, in order."""
+        import numpy as np
+
         self._t = float(times[-1])
+        found = []
         for k, i in enumerate(self._idx):
             v = rows[:, i].astype(np.int64)  # int() of each value, as observe does
             prev = np.concatenate(([self._state[k]], v[:-1]))
-            for j in np.flatnonzero(v != prev):
-                self._change(k, int(v[j]), float(times[j]))
+            found += [(int(j), k, int(v[j])) for j in np.flatnonzero(v != prev)]
+        for j, k, v in sorted(found):  # in time, then cylinder order: the events list as row by row
+            self._change(k, v, float(times[j]))
 
     def _change(self, k: int, v: int, t: float) -> None:
         """Cylinder slot k's end_stop became v at time t: close its open event, open a new one."""

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import os
 import signal
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -248,9 +247,8 @@ def test_ctrl_c_in_the_compiled_loop_ends_the_run_interrupted_after_its_block():
             pass
 
     with handle_interrupts():
-        s, rec = _run("trapezoid.yaml", ["master.end_time_s=3.0"], True, observers=[KillAt(), StepBoundary()])
+        s, rec = _run("trapezoid.yaml", ["master.end_time_s=5.0"], True, observers=[KillAt(), StepBoundary()])
     assert s.status == "interrupted" and rec.result.algorithm["compiled_loop"] is True
     t = rec.rows[:, 0]
-    assert 0.5 <= t[-1] < 0.5 + 256 * 1e-3  # the block the signal came in, nothing after it
+    assert 0.5 <= t[-1] < 0.5 + 2048 * 1e-3  # the block the signal came in (2048 steps of <= 1 ms), nothing after
     assert rec.result.end_time_s == pytest.approx(t[-1])
-    assert sys.getrecursionlimit() > 0

@@ -114,3 +114,43 @@ def test_interface_energy_observer_reports_port(tmp_path):
     port = en.summary()["mass1.force"]
     assert port["total_J"] == pytest.approx(e1 - e0, rel=0.05)
     assert port["peak_abs_total_J"] >= abs(port["total_J"])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_breakdowns_on_a_grid_take_blocks_as_they_take_rows(seed):
+    """Breakdowns with a sample grid: fed in blocks of random sizes (the compiled loop's way)
+    they find the same events as fed row by row (the reference: ``observe``), on irregular
+    row times (whole ticks of 0.25 ms, some rows on the 5 ms grid, some between) with the
+    end_stop flags switching often."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from cosim.observers import Breakdowns
+
+    rng = np.random.default_rng(seed)
+    ticks = np.concatenate(([0], np.cumsum(rng.integers(1, 9, size=3000))))
+    t = ticks * 2.5e-4
+    flags = np.zeros((len(t), 2))
+    for c in range(2):
+        state = 0
+        for i in range(1, len(t)):
+            if rng.random() < 0.03:
+                state = int(rng.integers(-1, 2))
+            flags[i, c] = state
+    rows = np.column_stack([t, flags])
+    info = SimpleNamespace(columns=["time", "h.cylinder[1].end_stop", "h.cylinder[2].end_stop"], start_time_s=0.0)
+    by_row, by_block = (Breakdowns(unit="h", cylinders=[1, 2], sample_interval_s=5e-3) for _ in range(2))
+    for ob in (by_row, by_block):
+        ob.start(info)
+    for n, r in enumerate(rows.tolist()):
+        by_row.observe(n, r[0], r)
+    i = 0
+    while i < len(rows):
+        k = int(rng.integers(1, 400))
+        by_block.observe_block(rows[i:i + k])
+        i += k
+    for ob in (by_row, by_block):
+        ob.finish(None)
+    assert len(by_row.events) > 10
+    assert by_block.events == by_row.events
