@@ -318,6 +318,7 @@ def _implicit_solve(s, h, par, xs, valve, pump_on, q):
     jac = np.empty((_N_OUTER, _N_OUTER))
     trial = s.copy()
     r_trial = np.empty(_N_OUTER)
+    jac_trial = np.empty((_N_OUTER, _N_OUTER))
     q_trial = q.copy()
     _outer_residual(s, s_old, h, par, xs, valve, pump_on, q, r, jac, True)
     norm = _outer_norm(r, par, xs)
@@ -333,7 +334,10 @@ def _implicit_solve(s, h, par, xs, valve, pump_on, q):
             for k in range(_N_OUTER):
                 trial[k + L.N_CYL] = s[k + L.N_CYL] + lam * dx[k]
             q_trial[:] = q
-            _outer_residual(trial, s_old, h, par, xs, valve, pump_on, q_trial, r_trial, jac, False)
+            # with its Jacobian: an accepted trial is the next iterate, whose residual and
+            # Jacobian these are (evaluated again they would be the same numbers: every
+            # chamber's solve starts converged there)
+            _outer_residual(trial, s_old, h, par, xs, valve, pump_on, q_trial, r_trial, jac_trial, True)
             tnorm = _outer_norm(r_trial, par, xs)
             if tnorm < norm or tnorm <= tol:
                 accepted = True
@@ -343,8 +347,9 @@ def _implicit_solve(s, h, par, xs, valve, pump_on, q):
             return -1
         s[:] = trial
         q[:] = q_trial
-        _outer_residual(s, s_old, h, par, xs, valve, pump_on, q, r, jac, True)
-        norm = _outer_norm(r, par, xs)
+        r[:] = r_trial
+        jac[:, :] = jac_trial
+        norm = tnorm
     return 60 if norm <= tol else -1
 
 
