@@ -140,10 +140,45 @@ class RideMetrics(Observer):
 
     def observe_block(self, rows: Any) -> None:
         """Rows in time order (a float64 array, the run's columns)."""
+        import numpy as np
+
         i_v, i_z, i_w, i_p = self._idx
-        add = self.add
-        for t, vz, z, w, p in rows[:, [0, i_v, i_z, i_w, i_p]].tolist():
-            add(t, vz, w, z, p)
+        if len(rows) == 0:
+            return
+        times = rows[:, 0]
+        series = rows[:, [i_v, i_w, i_z, i_p]]
+        # add()'s grid walk for the whole block: the grid points it would take while these rows
+        # come, each at its row or interpolated from the row before (same arithmetic), then
+        # taken in order in Python (the sums stay sequential: the same bits as row by row)
+        dt = self.dt
+        tol = 1e-9 * dt
+        t_last = float(times[-1])
+        j1 = self._j
+        while j1 <= self._j_end and self.t0 + j1 * dt <= t_last + tol:
+            j1 += 1
+        if j1 > self._j:
+            g = self.t0 + np.arange(self._j, j1) * dt
+            at = np.searchsorted(times + tol, g, side="left")
+            on = np.abs(g - times[at]) <= tol
+            prev_t = np.where(at > 0, times[np.maximum(at - 1, 0)], np.nan)
+            prev_v = series[np.maximum(at - 1, 0)]
+            if self._prev is not None:
+                first = at == 0
+                prev_t[first] = self._prev[0]
+                prev_v = prev_v.copy()
+                prev_v[first] = self._prev[1:]
+            usable = on | (at > 0) | (self._prev is not None)
+            t_at = times[at]
+            with np.errstate(all="ignore"):
+                f = (g - prev_t) / (t_at - prev_t)
+                interp = prev_v + f[:, None] * (series[at] - prev_v)
+            vals = np.where(on[:, None], series[at], interp)
+            for k in np.flatnonzero(usable):
+                if not on[k]:
+                    self.interpolated += 1
+                self._take(float(g[k]), *vals[k].tolist())
+            self._j = j1
+        self._prev = (t_last, *series[-1].tolist())
 
     def add(self, t: float, vz: float, w: float, z: float, pitch: float) -> None:
         """One point of the series at time t (s): velocities (m/s, rad/s), displacements (m, rad)."""

@@ -154,3 +154,34 @@ def test_breakdowns_on_a_grid_take_blocks_as_they_take_rows(seed):
         ob.finish(None)
     assert len(by_row.events) > 10
     assert by_block.events == by_row.events
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_ride_metrics_take_blocks_as_they_take_rows(seed):
+    """RideMetrics fed in blocks of random sizes (the compiled loop's) give the same summary,
+    to the bit, as fed row by row (the reference: ``add``): irregular row times, some rows on
+    the 5 ms grid and some between (interpolated), a window starting and ending between rows."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    ticks = np.concatenate(([0], np.cumsum(rng.integers(1, 9, size=4000))))
+    t = ticks * 2.5e-4
+    sig = np.cumsum(rng.normal(size=(len(t), 4)), axis=0) * 1e-3
+    rows = np.column_stack([t, sig])
+    names = ["time", "c.hull.vz", "c.hull.z", "c.hull.pitch_rate", "c.hull.pitch"]
+    info = SimpleNamespace(columns=names, start_time_s=0.0)
+    by_row, by_block = (RideMetrics(unit="c", t_start_s=0.0123, t_end_s=float(t[-1]) - 0.0371) for _ in range(2))
+    for ob in (by_row, by_block):
+        ob.start(info)
+    for n, r in enumerate(rows.tolist()):
+        by_row.observe(n, r[0], r)
+    i = 0
+    while i < len(rows):
+        k = int(rng.integers(1, 500))
+        by_block.observe_block(rows[i:i + k])
+        i += k
+    a, b = by_row.summary(), by_block.summary()
+    assert a["samples"] > 100 and a["interpolated_points"] > 10
+    assert a == b
