@@ -110,7 +110,7 @@ if [v.name for v in _VARIABLES if v.causality == "output"] != OUT:  # one order 
 
 
 class ChassisKernel(NamedTuple):
-    """TrackedChassis.kernel(): module (defines kstep / kout, chassis.kernel), state (the work
+    """TrackedChassis.kernel(): module (defines kstep / kout: chassis.band_kernel / chain_kernel), state (the work
     vector), fpar / ipar (constants), inputs (the force inputs, a view of the state), input and
     output slots by name, number of outputs."""
 
@@ -442,8 +442,8 @@ class TrackedChassis:
 
         d = self._dyn
         ints = d.ipar if self.track == "band" else d.convex
-        fp, ip = pack(self.track, d.par, d.road, ints, self._h)
-        return ChassisKernel("chassis.kernel", d.work, fp, ip, d.work[W_U:W_U + 7], dict(_INPUT_INDEX),
+        fp, ip = pack(d.par, d.road, ints, self._h)
+        return ChassisKernel(f"chassis.{self.track}_kernel", d.work, fp, ip, d.work[W_U:W_U + 7], dict(_INPUT_INDEX),
                              dict(_OUT_INDEX), len(OUT))
 
     def advanced(self, seconds: float) -> None:

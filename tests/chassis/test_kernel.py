@@ -1,4 +1,4 @@
-"""chassis.kernel (the compiled step a master's compiled loop calls) against TrackedChassis.do_step.
+"""chassis.band_kernel / chain_kernel (the compiled step a master's compiled loop calls) against TrackedChassis.do_step.
 
 Checks against: the chassis' own do_step on a second chassis built alike, fed the same
 spring-damper forces: every output the same bits after each step (band and chain, on a
@@ -7,11 +7,12 @@ whole number of physics steps refused; no kernel on PyBullet or under an input l
 """
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
 from chassis import Road
-from chassis.kernel import kout, kstep
 
 
 @pytest.mark.parametrize("track", ["band", "chain"])
@@ -20,7 +21,9 @@ def test_kernel_steps_are_do_steps(make_chassis, track):
     road = Road(kind="step", obstacle_start_m=1.4 + 0.12, height_m=0.06)
     a, b = (make_chassis(track=track, road=road, physics_step_s=2.5e-4) for _ in range(2))
     k = b.kernel()
-    assert k is not None and k.module == "chassis.kernel"
+    assert k is not None and k.module == f"chassis.{track}_kernel"
+    mod = importlib.import_module(k.module)
+    kstep, kout = mod.kstep, mod.kout
     names = list(k.output_slots)
     y = np.zeros(k.n_outputs)
     f0 = np.array(a.static_cylinder_forces())
@@ -47,6 +50,7 @@ def test_kernel_steps_are_do_steps(make_chassis, track):
 def test_kernel_refuses_a_step_that_is_not_whole_physics_steps(make_chassis):
     ch = make_chassis(physics_step_s=2.5e-4)
     k = ch.kernel()
+    kstep = importlib.import_module(k.module).kstep
     assert kstep(k.state, k.fpar, k.ipar, k.inputs, 3e-4, 0.0) == 1
     assert kstep(k.state, k.fpar, k.ipar, k.inputs, 5e-4, 0.0) == 0
 
