@@ -29,7 +29,15 @@ and end beside them). Measurements:
    ``ratio_loop_over_units`` = loop_s / (fmu_physics_s + chassis_step_s) (issue 11's
    measure; 1.0 would be a master costing nothing), ``ratio_loop_over_unit_steps`` uses
    fmu_do_step_s instead. The timers cost ~0.1 us per call, included in the units'
-   times. ``--clock cpu`` times the loop and the units in process CPU time instead
+   times. A run that took the compiled loop (cosim.algorithms.compiled: the units are not
+   stepped through their interfaces) has ``compiled_loop`` true; its units' own stepping
+   is then ``units_replay_s``: both kernels stepped, in one numba loop from the run's
+   initial arrays, on the inputs every accepted step recorded (``replay_exact``: the
+   replay ends on the run's last outputs, bit for bit); the rejected trials are not
+   recorded, ``ratio_loop_over_units_with_rejected_estimate`` counts them at the accepted
+   steps' mean cost; ``units_replay_with_outputs_s`` also evaluates each unit's outputs
+   once a step (what any master reads: the FMU's forces from its state), and
+   ``ratio_loop_over_units_with_outputs`` is the loop over that (rejected trials estimated). ``--clock cpu`` times the loop and the units in process CPU time instead
    (steadier when other jobs load the machine).
 
 --baseline DIR: every measurement also runs on another checkout of the project with this
@@ -309,7 +317,7 @@ from {b} import kout as out_b, kstep as step_b
 
 
 @njit(cache=True)
-def replay(sa, fa, ia, ua, sb, fb, ib, ub, rows, ca, cb, sub, adaptive, ref, tick, ya, yb):
+def replay(sa, fa, ia, ua, sb, fb, ib, ub, rows, ca, cb, sub, adaptive, ref, tick, ya, yb, outputs):
     for r in range(1, rows.shape[0]):
         t = rows[r - 1, 0]
         hh = int(round((rows[r, 0] - t) / tick)) * tick
@@ -325,6 +333,9 @@ def replay(sa, fa, ia, ua, sb, fb, ib, ub, rows, ca, cb, sub, adaptive, ref, tic
         hs = hh / n
         for q in range(n):
             step_b(sb, fb, ib, ub, hs, t + q * hs)
+        if outputs:  # each unit's outputs once a step, as any master reads them
+            out_a(sa, fa, ia, ua, ya)
+            out_b(sb, fb, ib, ub, yb)
     out_a(sa, fa, ia, ua, ya)
     out_b(sb, fb, ib, ub, yb)
 '''
@@ -354,10 +365,11 @@ def _copies(k) -> tuple:
     return st, k.inputs.copy()
 
 
-def _replay_units(cc, init, rows, tick: float, clock, repeat: int = 3) -> tuple[float, bool]:
+def _replay_units(cc, init, rows, tick: float, clock, repeat: int = 3, outputs: bool = False) -> tuple[float, bool]:
     """The units' own stepping in the compiled loop: both kernels stepped, from the run's initial
     arrays, on the inputs each accepted step recorded (rejected trials left out), in one numba
-    loop; (median wall of ``repeat`` replays, whether the replay ends on the run's last outputs)."""
+    loop (outputs: each unit's outputs evaluated once a step too); (median wall of ``repeat``
+    replays, whether the replay ends on the run's last outputs)."""
     import numpy as np
     from cosim.algorithms.compiled import generated_module
 
@@ -373,7 +385,7 @@ def _replay_units(cc, init, rows, tick: float, clock, repeat: int = 3) -> tuple[
         ya, yb = np.zeros(a.n_outputs), np.zeros(b.n_outputs)
         t0 = clock()
         mod.replay(sa, a.fpar, a.ipar, ua, sb, b.fpar, b.ipar, ub, rows, ca, cb, cc.t["sub"], adaptive,
-                   cc.plan.reference_s, tick, ya, yb)
+                   cc.plan.reference_s, tick, ya, yb, outputs)
         times.append(clock() - t0)
         last = rows[-1]
         for c, (kind, i) in enumerate(cmap):
@@ -434,12 +446,15 @@ def _loop_once(args: argparse.Namespace, track: str) -> dict:
 
         rows = np.vstack(rows_ob.blocks)
         units_s, exact = _replay_units(compiled["cc"], compiled["init"], rows, sc.master.macro_step_s, clock)
-        extra.update(units_replay_s=units_s, replay_exact=exact, chassis_steps=s.steps)
-    return {**extra, "loop_s": grab.loop_cpu_s if args.clock == "cpu" else grab.loop_s, "wall_s": s.wall_time_s,
+        with_out, exact_out = _replay_units(compiled["cc"], compiled["init"], rows, sc.master.macro_step_s, clock,
+                                            outputs=True)
+        extra.update(units_replay_s=units_s, units_replay_with_outputs_s=with_out, replay_exact=exact and exact_out)
+    out = {"loop_s": grab.loop_cpu_s if args.clock == "cpu" else grab.loop_s, "wall_s": s.wall_time_s,
             "chassis_step_s": ch[0], "chassis_steps": ch[1], "fmu_do_step_s": fmu_step[0],
             "fmu_do_steps": fmu_step[1], "fmu_physics_s": phys[0], "fmu_physics_steps": phys[1],
             "simulated_s": s.simulated_time_s, "communication_steps": s.steps,
             "rejected_steps": ((getattr(s, "master", None) or {}).get("algorithm_state") or {}).get("rejected") or 0}
+    return {**out, **extra}
 
 
 def loop_vs_units(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:
@@ -461,10 +476,18 @@ def _loop_summary(runs: list[dict]) -> dict:
            and not isinstance(runs[0][k], bool)}
     med["compiled_loop"] = all(r.get("compiled_loop", False) for r in runs)
     if med["compiled_loop"]:
-        # the units ran inside the compiled loop: their own stepping is the kernels' replay
+        # the units ran inside the compiled loop: their own stepping is the kernels' replay of
+        # the accepted steps; the rejected trials' (not recorded) estimated at the same mean
         med["replay_exact"] = all(r["replay_exact"] for r in runs)
         med["chassis_step_s"] = med["units_replay_s"]
         med["fmu_physics_s"] = 0.0
+        med["chassis_steps"] = med["fmu_physics_steps"] = med["communication_steps"]
+        trials = med["communication_steps"] + med["rejected_steps"]
+        med["units_with_rejected_estimate_s"] = med["units_replay_s"] * trials / med["communication_steps"]
+        med["ratio_loop_over_units_with_rejected_estimate"] = med["loop_s"] / med["units_with_rejected_estimate_s"]
+        med["units_replay_us_per_step"] = 1e6 * med["units_replay_s"] / med["communication_steps"]
+        med["ratio_loop_over_units_with_outputs"] = med["loop_s"] / (
+            med["units_replay_with_outputs_s"] * trials / med["communication_steps"])
     units = med["fmu_physics_s"] + med["chassis_step_s"]
     steps = med["fmu_do_step_s"] + med["chassis_step_s"]
     med["ratio_loop_over_units"] = med["loop_s"] / units
