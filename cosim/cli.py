@@ -16,7 +16,7 @@ import sys
 from cosim.errors import CosimError
 from cosim.interrupts import handle_interrupts
 
-__all__ = ["main", "entry", "COMMAND_MODULES"]
+__all__ = ["main", "entry", "build_parser", "command_name", "COMMAND_MODULES"]
 
 # Add a module here when its command lands; order is the order in `cosim --help`.
 COMMAND_MODULES = [
@@ -34,16 +34,26 @@ COMMAND_MODULES = [
 ]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_name(module: str) -> str:
+    """The sub-command a module of COMMAND_MODULES registers: its last name, ``_`` as ``-``."""
+    return module.rpartition(".")[2].replace("_", "-")
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The `cosim` parser. argv (the arguments to parse): when its first names a command,
+    only that command's module is imported and registered (the others' imports cost a run
+    ~20-35 ms it does not use); argparse then parses it exactly as with every command."""
     parser = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in COMMAND_MODULES:
+    chosen = [m for m in COMMAND_MODULES if argv and command_name(m) == argv[0]]
+    for name in chosen or COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     try:
         with handle_interrupts():
