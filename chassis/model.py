@@ -46,7 +46,7 @@ import tempfile
 import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pybullet as pb
@@ -55,8 +55,10 @@ from chassis.band_dynamics import OUT, P_LENGTH0, P_Z0, W_OUT, W_U, BandDynamics
 from chassis.params import ChassisParameters
 from chassis.road import Road
 from chassis.track_band import BandGeometry, band_forces, convex_vertices
-from chassis.track_chain import ChainImpl, ChainNumba
 from chassis.urdf import JOINT_PITCH, JOINT_WHEEL0, JOINT_X, JOINT_Z, hull_urdf
+
+if TYPE_CHECKING:
+    from chassis.track_chain import ChainImpl, ChainNumba
 
 __all__ = ["TrackedChassis", "Variable", "ChassisState"]
 
@@ -154,6 +156,8 @@ class TrackedChassis:
         if track == "band" and p.band_integrator == "numba":
             self._impl: _BandNumba | _BandImpl | ChainImpl | ChainNumba = _BandNumba(self)
         elif track == "chain" and p.chain_integrator == "numba":
+            from chassis.track_chain import ChainNumba  # the chain's modules: only a chain run imports them
+
             self._impl = ChainNumba(self)
         else:
             self._connect()
@@ -163,7 +167,12 @@ class TrackedChassis:
             self._ctrl_joints = list(range(JOINT_Z, JOINT_WHEEL0 + 6))
             self._read_joints = list(range(_N_HULL_JOINTS))
             self._u[:] = [p.hull_mass_kg * p.gravity_m_per_s2 / 6.0] * 6 + [p.default_tension_force_n]
-            self._impl = _BandImpl(self) if track == "band" else ChainImpl(self)
+            if track == "band":
+                self._impl = _BandImpl(self)
+            else:
+                from chassis.track_chain import ChainImpl  # the chain's modules: only a chain run imports them
+
+                self._impl = ChainImpl(self)
             self._read()
         # the cylinder forces as a view of the inputs (cylinders 1..6, then tension)
         self._f_cyl = self._u[:6]
