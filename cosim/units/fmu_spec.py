@@ -161,12 +161,13 @@ class FmuUnitSpec(UnitSpec):
         from cosim.fmi.description import variable_infos
         from cosim.fmi.mapping import resolve_mapping
         from cosim.fmi.units import unit_definitions
-        from cosim.units.mapped import mapped_variables
 
         md = _description(path)
         vendor = variable_infos(md)[0]
         if not self.mapping:
             return vendor, [], {}
+        from cosim.units.mapped import mapped_variables  # a mapped FMU's module: only with a mapping
+
         ports, problems = resolve_mapping(self.mapping, vendor, definitions=unit_definitions(md), fmu=path.name)
         located = [ctx.problem(("mapping", p.key), p.message) for p in problems]
         return mapped_variables(vendor, ports), located, {p.port: p for p in ports}

@@ -64,3 +64,32 @@ def test_a_model_description_is_parsed_once_per_file_version(tmp_path, monkeypat
     os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
     description.read_description(path)
     assert len(calls) == 2
+
+
+_UNUSED_ON_A_BAND_RUN = [
+    "chassis.track_chain", "chassis.chain_dynamics",  # the chain track's modules
+    "cosim.units.mapped",  # a vendor FMU's mapping
+    "fmus.examples",  # building example FMUs
+    "tqdm",  # the progress bar (--no-progress)
+    "scipy.linalg", "pandas", "matplotlib",  # cosim.startup; reading results; plots (--no-plots)
+]
+
+
+def test_a_one_step_band_run_imports_nothing_it_does_not_use(tmp_path):
+    """`cosim run` of the shipped trapezoid (band track, builtin FMU, --no-plots --no-progress)
+    for one macro step, in a fresh process: it completes, and none of the modules above nor
+    another command's module was imported (each costs start-up time a run does not use)."""
+    from cosim.cli import COMMAND_MODULES
+    from cosim.units.fmu_spec import builtin_fmu_path
+
+    builtin_fmu_path()  # built here if need be (a build imports what a run must not)
+    code = ("import sys; from cosim.cli import main; rc = main(sys.argv[1:]); "
+            "print(rc, ' '.join(m for m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code, "run", str(ROOT / "scenarios" / "trapezoid.yaml"),
+                          "--set", "master.end_time_s=0.00025", "--out", str(tmp_path / "r"), "--no-plots",
+                          "--no-progress"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rc, *loaded = res.stdout.strip().splitlines()[-1].split()
+    assert rc == "0" and json.loads((tmp_path / "r" / "summary.json").read_text())["steps"] == 1
+    unused = set(_UNUSED_ON_A_BAND_RUN) | (set(COMMAND_MODULES) - {"cosim.commands.run"})
+    assert sorted(unused & set(loaded)) == []
