@@ -15,7 +15,7 @@ and end beside them). Measurements:
    step): ``to_first_step_s``, the time from the process's start (the kernel's record,
    /proc) to its first macro step, and ``cpu_to_first_step_s``, the process's CPU time by
    then (what the machine's load does not inflate); ``process_wall_s`` the whole process
-   (one step, its tiny outputs, exit). ``env_as_is``: this environment (the sandbox sets
+   (one step, its tiny outputs, exit the way `cosim` exits: cosim.cli.entry's os._exit). ``env_as_is``: this environment (the sandbox sets
    PYTHONDONTWRITEBYTECODE=1, so every process compiles the project's sources anew);
    ``bytecode_cache``: with Python's bytecode cache on, as on a user's machine (caches
    under ~/.cache/hydrocosim/pycache, filled by one unmeasured run). ``startup_phases``:
@@ -181,9 +181,14 @@ def timed_start(self, *a, **k):  # the initial exchange: the last thing before t
     first.setdefault("wall", since_start()); first.setdefault("cpu", time.process_time())
     return r
 C.Core.start = timed_start
-from cosim.cli import main
-rc = main(sys.argv[1:])
-print(json.dumps({"rc": rc, "to_first_step_s": first.get("wall"), "cpu_to_first_step_s": first.get("cpu")}))
+import cosim.cli as cli
+run_main = cli.main
+def main_then_report(argv=None):
+    rc = run_main(argv)
+    print(json.dumps({"rc": rc, "to_first_step_s": first.get("wall"), "cpu_to_first_step_s": first.get("cpu")}), flush=True)
+    return rc
+cli.main = main_then_report
+cli.entry()  # and leave as `cosim` does (os._exit), not through the interpreter's finalisation (~0.15 s more)
 """
 
 
