@@ -14,7 +14,6 @@ import importlib
 import sys
 
 from cosim.errors import CosimError
-from cosim.interrupts import handle_interrupts
 
 __all__ = ["main", "entry", "build_parser", "command_name", "COMMAND_MODULES"]
 
@@ -52,6 +51,9 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # here, not at the top: importing cosim.cli must not load numpy (entry sets its BLAS threads first)
+    from cosim.interrupts import handle_interrupts
+
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv)
     args = parser.parse_args(argv)
@@ -66,6 +68,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+# what OpenBLAS reads for its thread count, in its order
+_BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+
+
 def entry() -> None:
     """Console-script entry: run main, then leave without the native exit handlers.
 
@@ -73,9 +79,17 @@ def entry() -> None:
     heap corruption in a shared library's exit handler after a successful run, turning
     exit code 0 into 134. Everything is written and flushed by then, so leave with
     os._exit and the command's own exit code.
+
+    BLAS runs on one thread (OPENBLAS_NUM_THREADS=1, set before numpy loads) unless the user
+    chose a number (OPENBLAS_NUM_THREADS, GOTO_NUM_THREADS or OMP_NUM_THREADS set): a
+    command's arrays are small (the kernels solve their systems by hand), and starting the
+    thread pools of numpy's and scipy's OpenBLAS cost a one-step `cosim run` 0.06-0.14 s of
+    its ~1 s (bench/bench_run.py first_macro_step); dask's workers run this way too.
     """
     import os
 
+    if not any(os.environ.get(v) for v in _BLAS_THREAD_VARS):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
     code = main()
     fmu_units = sys.modules.get("cosim.units.fmu")
     if fmu_units is not None:  # its atexit cleanup would not run: remove extraction folders

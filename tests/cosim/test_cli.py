@@ -57,3 +57,41 @@ def test_no_or_an_unknown_command_still_lists_every_command(capsys: pytest.Captu
         err = capsys.readouterr().err
         for m in COMMAND_MODULES:
             assert command_name(m) in err
+
+
+@pytest.mark.parametrize("user", [None, ("OPENBLAS_NUM_THREADS", "3"), ("OMP_NUM_THREADS", "2")])
+def test_entry_runs_blas_on_one_thread_unless_the_user_chose(monkeypatch: pytest.MonkeyPatch, user):
+    """The console-script entry sets OPENBLAS_NUM_THREADS=1 before the command runs, and leaves
+    a thread count the user gave (OpenBLAS reads OPENBLAS_, GOTO_ then OMP_NUM_THREADS) alone."""
+    import os
+
+    import cosim.cli as cli
+
+    for var in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS"):
+        monkeypatch.delenv(var, raising=False)  # restored after the test, whatever entry sets
+    if user:
+        monkeypatch.setenv(*user)
+    seen = {}
+
+    def fake_main():
+        seen["env"] = {v: os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+        return 0
+
+    def fake_exit(code):
+        raise SystemExit(code)
+
+    monkeypatch.setattr(cli, "main", fake_main)
+    monkeypatch.setattr(os, "_exit", fake_exit)
+    with pytest.raises(SystemExit) as exc:
+        cli.entry()
+    assert exc.value.code == 0
+    want = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": None} if user is None else \
+        {"OPENBLAS_NUM_THREADS": None, "OMP_NUM_THREADS": None} | {user[0]: user[1]}
+    assert seen["env"] == want
+
+
+def test_importing_the_cli_loads_no_numpy():
+    """entry's BLAS setting must come before numpy loads OpenBLAS: cosim.cli imports no numpy."""
+    res = subprocess.run([sys.executable, "-c", "import sys, cosim.cli; print('numpy' in sys.modules)"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert res.returncode == 0 and res.stdout.strip() == "False", res.stderr

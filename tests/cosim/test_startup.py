@@ -75,21 +75,40 @@ _UNUSED_ON_A_BAND_RUN = [
 ]
 
 
+_ONE_STEP_PROBE = r"""
+import json, sys
+import cosim.cli as cli
+run_main = cli.main
+def main_then_report():
+    rc = run_main()
+    from threadpoolctl import threadpool_info
+    print(json.dumps({"rc": rc, "modules": sorted(sys.modules),
+                      "blas_threads": [p["num_threads"] for p in threadpool_info() if p["internal_api"] == "openblas"]}))
+    return rc
+cli.main = main_then_report
+cli.entry()  # as the `cosim` console script runs
+"""
+
+
 def test_a_one_step_band_run_imports_nothing_it_does_not_use(tmp_path):
     """`cosim run` of the shipped trapezoid (band track, builtin FMU, --no-plots --no-progress)
-    for one macro step, in a fresh process: it completes, and none of the modules above nor
-    another command's module was imported (each costs start-up time a run does not use)."""
+    for one macro step, in a fresh process through the console script's entry (env without a
+    BLAS thread count): it completes; none of the modules above nor another command's module
+    was imported (each costs start-up time a run does not use); every OpenBLAS loaded (numpy's,
+    scipy's) runs one thread (the entry set it before numpy loaded)."""
+    import os
+
     from cosim.cli import COMMAND_MODULES
     from cosim.units.fmu_spec import builtin_fmu_path
 
     builtin_fmu_path()  # built here if need be (a build imports what a run must not)
-    code = ("import sys; from cosim.cli import main; rc = main(sys.argv[1:]); "
-            "print(rc, ' '.join(m for m in sys.modules))")
-    res = subprocess.run([sys.executable, "-c", code, "run", str(ROOT / "scenarios" / "trapezoid.yaml"),
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")}
+    res = subprocess.run([sys.executable, "-c", _ONE_STEP_PROBE, "run", str(ROOT / "scenarios" / "trapezoid.yaml"),
                           "--set", "master.end_time_s=0.00025", "--out", str(tmp_path / "r"), "--no-plots",
-                          "--no-progress"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+                          "--no-progress"], capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
-    rc, *loaded = res.stdout.strip().splitlines()[-1].split()
-    assert rc == "0" and json.loads((tmp_path / "r" / "summary.json").read_text())["steps"] == 1
+    got = json.loads(res.stdout.strip().splitlines()[-1])
+    assert got["rc"] == 0 and json.loads((tmp_path / "r" / "summary.json").read_text())["steps"] == 1
     unused = set(_UNUSED_ON_A_BAND_RUN) | (set(COMMAND_MODULES) - {"cosim.commands.run"})
-    assert sorted(unused & set(loaded)) == []
+    assert sorted(unused & set(got["modules"])) == []
+    assert got["blas_threads"] and set(got["blas_threads"]) == {1}
