@@ -9,12 +9,17 @@ kernels do not use (they solve their small systems by hand, without numba's np.l
 :func:`light_blas_check` loads only the ``cython_blas`` extension module under its own
 name (one shared library, ~0.07 s), so numba's check finds it and scipy.linalg stays
 unimported until something asks for it (then it imports as usual and shares that module).
+
+:class:`CollectorPaused`: Python's cyclic garbage collector paused while a run starts up
+(imports, pydantic schemas, numba's typing registries: ~130 000 objects, of which ~1 800
+were garbage when the loop began), resumed when its master loop begins.
 """
 from __future__ import annotations
 
+import gc
 import sys
 
-__all__ = ["light_blas_check"]
+__all__ = ["light_blas_check", "CollectorPaused"]
 
 
 def light_blas_check() -> bool:
@@ -47,3 +52,53 @@ def light_blas_check() -> bool:
         return False
     sys.modules[name] = module
     return True
+
+
+class CollectorPaused:
+    """Pauses the cyclic garbage collector (gc.disable) from its construction to the start
+    of the run it observes (the master calls ``start`` just before the first macro step).
+
+    A one-step `cosim run` spent 0.06-0.09 s in ~300 collections over the objects its start-up
+    allocates (measured with gc.callbacks), nearly all of them alive for the whole run. At the
+    start, the collector is re-enabled (if it was enabled before) with everything alive in the
+    permanent generation (gc.freeze: the loop's collections do not traverse the start-up's
+    objects); at the run's finish they are handed back to the collector (gc.unfreeze), so a
+    process running several runs (tests, scripts) keeps collecting them. Nothing is frozen if
+    something else froze objects before (its freeze is not ours to undo). An observer that
+    reads nothing; :meth:`resume` (idempotent) ends the pause for a run that never starts.
+    """
+
+    def __init__(self) -> None:
+        self._enabled = gc.isenabled()
+        self._freeze = gc.get_freeze_count() == 0
+        self._state = "paused"
+        gc.disable()
+
+    def resume(self) -> None:
+        """End the pause: unfreeze what start froze, re-enable the collector if it was on."""
+        if self._state == "started" and self._freeze:
+            gc.unfreeze()
+        if self._state != "done" and self._enabled:
+            gc.enable()
+        self._state = "done"
+
+    def needs(self, available: list[str]) -> list[str]:
+        return []
+
+    def start(self, info: object) -> None:
+        if self._state != "paused":
+            return
+        if self._freeze:
+            gc.freeze()
+        if self._enabled:
+            gc.enable()
+        self._state = "started"
+
+    def observe(self, n: int, t: float, row: list) -> None:
+        pass
+
+    def observe_block(self, rows: object) -> None:
+        pass
+
+    def finish(self, result: object) -> None:
+        self.resume()

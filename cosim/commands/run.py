@@ -31,6 +31,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from cosim.startup import CollectorPaused
+
+    collector = CollectorPaused()  # until the master loop starts (cosim.startup)
+    try:
+        return _run_paused(args, collector)
+    finally:
+        collector.resume()
+
+
+def _run_paused(args: argparse.Namespace, collector) -> int:
     from cosim.interrupts import StepBoundary
     from cosim.run import choose_out_dir, run_scenario
     from cosim.scenario import load_scenario
@@ -41,7 +51,7 @@ def _run(args: argparse.Namespace) -> int:
     if note:
         print(f"cosim run: {note}", file=sys.stderr)
     summary = run_scenario(scenario, out, progress=not args.no_progress, plots=not args.no_plots,
-                           observers=[StepBoundary()])  # Ctrl-C / SIGTERM stop between two steps
+                           observers=[StepBoundary(), collector])  # Ctrl-C / SIGTERM stop between two steps
     print(_report(summary, out))
     for w in summary.warnings:
         print(f"cosim run: warning: {w}", file=sys.stderr)

@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 
 _PROBE = r"""
@@ -82,7 +84,8 @@ run_main = cli.main
 def main_then_report():
     rc = run_main()
     from threadpoolctl import threadpool_info
-    print(json.dumps({"rc": rc, "modules": sorted(sys.modules),
+    import gc
+    print(json.dumps({"rc": rc, "modules": sorted(sys.modules), "gc": [gc.isenabled(), gc.get_freeze_count()],
                       "blas_threads": [p["num_threads"] for p in threadpool_info() if p["internal_api"] == "openblas"]}))
     return rc
 cli.main = main_then_report
@@ -95,7 +98,8 @@ def test_a_one_step_band_run_imports_nothing_it_does_not_use(tmp_path):
     for one macro step, in a fresh process through the console script's entry (env without a
     BLAS thread count): it completes; none of the modules above nor another command's module
     was imported (each costs start-up time a run does not use); every OpenBLAS loaded (numpy's,
-    scipy's) runs one thread (the entry set it before numpy loaded)."""
+    scipy's) runs one thread (the entry set it before numpy loaded); the garbage collector paused
+    for the start-up is on again afterwards with nothing left frozen."""
     import os
 
     from cosim.cli import COMMAND_MODULES
@@ -112,3 +116,63 @@ def test_a_one_step_band_run_imports_nothing_it_does_not_use(tmp_path):
     unused = set(_UNUSED_ON_A_BAND_RUN) | (set(COMMAND_MODULES) - {"cosim.commands.run"})
     assert sorted(unused & set(got["modules"])) == []
     assert got["blas_threads"] and set(got["blas_threads"]) == {1}
+    assert got["gc"] == [True, 0]
+
+
+@pytest.fixture
+def collector_state():
+    """The test process's collector as it was, whatever a test below leaves."""
+    import gc
+
+    was = gc.isenabled()
+    yield
+    gc.unfreeze()
+    (gc.enable if was else gc.disable)()
+
+
+class _Info:
+    columns = ["time"]
+
+
+def test_collector_paused_until_the_run_starts_then_frozen_until_it_finishes(collector_state):
+    """Paused at construction; at the run's start enabled with what is alive frozen (the loop's
+    collections skip it); at its finish nothing stays frozen; resume after that changes nothing."""
+    import gc
+
+    from cosim.startup import CollectorPaused
+
+    gc.enable()
+    c = CollectorPaused()
+    assert not gc.isenabled() and c.needs(["time"]) == []
+    c.start(_Info())
+    assert gc.isenabled() and gc.get_freeze_count() > 0
+    c.observe_block(None)
+    c.finish(None)
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    c.resume()
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+
+
+def test_collector_paused_for_a_run_that_never_starts_and_left_as_the_caller_had_it(collector_state):
+    """A run refused before its start: resume re-enables; a collector the caller had disabled
+    stays disabled; objects the caller froze stay frozen (their freeze is not undone)."""
+    import gc
+
+    from cosim.startup import CollectorPaused
+
+    gc.enable()
+    c = CollectorPaused()
+    c.resume()
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    gc.disable()
+    c = CollectorPaused()
+    c.start(_Info())
+    c.finish(None)
+    assert not gc.isenabled()
+    gc.enable()
+    theirs = [[]]
+    gc.freeze()
+    c = CollectorPaused()
+    c.start(_Info())
+    c.finish(None)
+    assert gc.isenabled() and not any(o is theirs for o in gc.get_objects())  # still in the permanent generation
