@@ -170,20 +170,21 @@ def since_start():  # s since this process started (the kernel's start time, 10 
         ticks = int(f.read().rpartition(")")[2].split()[19])
     with open("/proc/uptime") as f:
         return float(f.read().split()[0]) - ticks / os.sysconf("SC_CLK_TCK")
-try:
-    import cosim.core as C
-except ImportError:  # an older checkout: Core lived in cosim.master
-    import cosim.master as C
 first = {}
-start = C.Core.start
-def timed_start(self, *a, **k):  # the initial exchange: the last thing before the first macro step
-    r = start(self, *a, **k)
-    first.setdefault("wall", since_start()); first.setdefault("cpu", time.process_time())
-    return r
-C.Core.start = timed_start
 import cosim.cli as cli
 run_main = cli.main
 def main_then_report(argv=None):
+    # cosim.core imported here, inside the entry: what the entry sets up before numpy loads applies
+    try:
+        import cosim.core as C
+    except ImportError:  # an older checkout: Core lived in cosim.master
+        import cosim.master as C
+    start = C.Core.start
+    def timed_start(self, *a, **k):  # the initial exchange: the last thing before the first macro step
+        r = start(self, *a, **k)
+        first.setdefault("wall", since_start()); first.setdefault("cpu", time.process_time())
+        return r
+    C.Core.start = timed_start
     rc = run_main(argv)
     print(json.dumps({"rc": rc, "to_first_step_s": first.get("wall"), "cpu_to_first_step_s": first.get("cpu")}), flush=True)
     return rc
