@@ -82,6 +82,8 @@ def test_entry_runs_blas_on_one_thread_unless_the_user_chose(monkeypatch: pytest
 
     monkeypatch.setattr(cli, "main", fake_main)
     monkeypatch.setattr(os, "_exit", fake_exit)
+    # entry removes the process's FMU extraction folders before leaving: not this test process's
+    monkeypatch.delitem(sys.modules, "cosim.units.fmu", raising=False)
     with pytest.raises(SystemExit) as exc:
         cli.entry()
     assert exc.value.code == 0
