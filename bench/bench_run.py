@@ -15,7 +15,7 @@ and end beside them). Measurements:
    step): ``to_first_step_s``, the time from the process's start (the kernel's record,
    /proc) to its first macro step, and ``cpu_to_first_step_s``, the process's CPU time by
    then (what the machine's load does not inflate); ``process_wall_s`` the whole process
-   (one step, its tiny outputs, exit). ``env_as_is``: this environment (the sandbox sets
+   (one step, its tiny outputs, exit the way `cosim` exits: cosim.cli.entry's os._exit). ``env_as_is``: this environment (the sandbox sets
    PYTHONDONTWRITEBYTECODE=1, so every process compiles the project's sources anew);
    ``bytecode_cache``: with Python's bytecode cache on, as on a user's machine (caches
    under ~/.cache/hydrocosim/pycache, filled by one unmeasured run). ``startup_phases``:
@@ -178,20 +178,26 @@ def since_start():  # s since this process started (the kernel's start time, 10 
         ticks = int(f.read().rpartition(")")[2].split()[19])
     with open("/proc/uptime") as f:
         return float(f.read().split()[0]) - ticks / os.sysconf("SC_CLK_TCK")
-try:
-    import cosim.core as C
-except ImportError:  # an older checkout: Core lived in cosim.master
-    import cosim.master as C
 first = {}
-start = C.Core.start
-def timed_start(self, *a, **k):  # the initial exchange: the last thing before the first macro step
-    r = start(self, *a, **k)
-    first.setdefault("wall", since_start()); first.setdefault("cpu", time.process_time())
-    return r
-C.Core.start = timed_start
-from cosim.cli import main
-rc = main(sys.argv[1:])
-print(json.dumps({"rc": rc, "to_first_step_s": first.get("wall"), "cpu_to_first_step_s": first.get("cpu")}))
+import cosim.cli as cli
+run_main = cli.main
+def main_then_report(argv=None):
+    # cosim.core imported here, inside the entry: what the entry sets up before numpy loads applies
+    try:
+        import cosim.core as C
+    except ImportError:  # an older checkout: Core lived in cosim.master
+        import cosim.master as C
+    start = C.Core.start
+    def timed_start(self, *a, **k):  # the initial exchange: the last thing before the first macro step
+        r = start(self, *a, **k)
+        first.setdefault("wall", since_start()); first.setdefault("cpu", time.process_time())
+        return r
+    C.Core.start = timed_start
+    rc = run_main(argv)
+    print(json.dumps({"rc": rc, "to_first_step_s": first.get("wall"), "cpu_to_first_step_s": first.get("cpu")}), flush=True)
+    return rc
+cli.main = main_then_report
+cli.entry()  # and leave as `cosim` does (os._exit), not through the interpreter's finalisation (~0.15 s more)
 """
 
 
