@@ -10,7 +10,9 @@ and end beside them). Measurements:
    process's CPU time, user + system, steadier on a shared machine); ``master`` the run's
    own summary (master wall time and its real-time factor), ``communication_steps`` and
    ``rejected_steps`` (a variable-step algorithm's). ``plots_s``: the five PNGs of
-   one band run, timed apart.
+   one band run, timed apart. ``end_to_end_bytecode_cache`` (band): the same with Python's
+   bytecode cache on, as on a user's machine (this sandbox sets PYTHONDONTWRITEBYTECODE=1,
+   so each process there compiles the project's sources anew; see 2.).
 2. ``first_macro_step``: a new `cosim run` of a single macro step (end_time = one macro
    step): ``to_first_step_s``, the time from the process's start (the kernel's record,
    /proc) to its first macro step, and ``cpu_to_first_step_s``, the process's CPU time by
@@ -123,14 +125,16 @@ def _scenario(args: argparse.Namespace, code: Path) -> Path:
     return args.scenario
 
 
-def _cosim_run(code: Path, scenario: Path, sets: list[str], out_dir: Path | None = None) -> tuple[float, dict]:
-    """Wall time (s) of one `cosim run` process of checkout `code` and its summary.json."""
+def _cosim_run(code: Path, scenario: Path, sets: list[str], out_dir: Path | None = None,
+               env: dict | None = None) -> tuple[float, dict]:
+    """Wall time (s) of one `cosim run` process of checkout `code` and its summary.json
+    (env: the process's environment, default _env(code))."""
     with tempfile.TemporaryDirectory() as d:
         out = out_dir or Path(d) / "run"
         t0 = time.perf_counter()
         c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         res = subprocess.run([_COSIM, "run", str(scenario), "--out", str(out), "--no-plots", "--no-progress", *sets],
-                             capture_output=True, text=True, cwd=code, env=_env(code))
+                             capture_output=True, text=True, cwd=code, env=env or _env(code))
         wall = time.perf_counter() - t0
         c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         if res.returncode != 0:
@@ -150,10 +154,17 @@ def _alternate(codes: list[Path], repeat: int, one) -> list[list]:
     return got
 
 
-def end_to_end(args: argparse.Namespace, codes: list[Path], track: str) -> list[dict]:
+def end_to_end(args: argparse.Namespace, codes: list[Path], track: str, bytecode: bool = False) -> list[dict]:
+    """bytecode: with Python's bytecode cache on (as on a user's machine; _bytecode_env,
+    filled by one unmeasured run first) instead of this environment as it is."""
     sets = _sets(args, {"units.chassis.track": track} | ({"master.end_time_s": str(args.end_time)} if args.end_time else {}))
+    make_env = _bytecode_env if bytecode else _env
+    if bytecode:
+        for code in codes:
+            _cosim_run(code, _scenario(args, code), sets, env=make_env(code))
     out = []
-    for runs in _alternate(codes, args.repeat, lambda code: _cosim_run(code, _scenario(args, code), sets)):
+    for runs in _alternate(codes, args.repeat,
+                           lambda code: _cosim_run(code, _scenario(args, code), sets, env=make_env(code))):
         walls = [w for w, _ in runs]
         masters = [s["wall_time_s"] for _, s in runs]
         cpus = [s["_cpu_s"] for _, s in runs]
@@ -671,6 +682,9 @@ def main(argv: list[str] | None = None) -> int:
     def e2e(t: str) -> None:
         for k, r in zip(names, end_to_end(args, codes, t)):
             out[k].setdefault("end_to_end", {})[t] = r
+        if os.environ.get("PYTHONDONTWRITEBYTECODE") and t == "band":
+            for k, r in zip(names, end_to_end(args, codes, t, bytecode=True)):
+                out[k].setdefault("end_to_end_bytecode_cache", {})[t] = r
 
     def loop(t: str) -> None:
         for k, r in zip(names, loop_vs_units(args, codes, t)):
