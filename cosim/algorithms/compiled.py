@@ -402,8 +402,8 @@ class CompiledCoupling:
             bad = [n for n, j in k.input_slots.items() if not math.isfinite(k.inputs[j])]
             return UnitError(f"{name}: set failed at t = {t:.9g} s: input {', '.join(bad) or '?'} is not a finite "
                              "number", unit=name, time=t)
-        return UnitError(f"{name}: the step from t = {t:.9g} s failed (the model's solve did not converge even in "
-                         "smaller pieces; through FMI its doStep returns Discard)", unit=name, time=t)
+        return UnitError(f"{name}: the step from t = {t:.9g} s failed: {self.kernels[which].failure}", unit=name,
+                         time=t)
 
     def counters(self) -> dict[str, float]:
         """The adaptive controller's state and counts (steps, rejected, forced, smallest/largest

@@ -110,6 +110,7 @@ class UnitKernel:
     input_slots / output_slots: variable name -> index in inputs / y; n_outputs: len(y);
     files: the source files the module's compiled code depends on (the loop's cache key);
     finite_inputs: the unit refuses non-finite inputs (the loop then stops with its error);
+    failure: what a nonzero ``kstep`` status means, for the error message;
     commit(seconds): called once after the loop stepped the arrays for ``seconds`` (s) so the
     unit's own object agrees with them again (e.g. an FMU takes the state back).
     """
@@ -124,6 +125,7 @@ class UnitKernel:
     n_outputs: int
     files: tuple = ()
     finite_inputs: bool = False
+    failure: str = "its step failed"
     commit: Callable[[float], None] = field(default=lambda seconds: None)
 
 

@@ -197,7 +197,8 @@ class ChassisUnit(UnitBase):
 
         files = tuple(sorted(Path(pkg.__file__).parent.glob("*.py")))
         return UnitKernel(k.module, k.state, k.fpar, k.ipar, k.inputs, dict(k.input_slots), dict(k.output_slots),
-                          k.n_outputs, files, finite_inputs=True, commit=self.chassis.advanced)
+                          k.n_outputs, files, finite_inputs=True, commit=self.chassis.advanced,
+                          failure="the step is not a whole number of the chassis' physics steps")
 
     def save_state(self) -> object:
         return self.chassis.get_state()

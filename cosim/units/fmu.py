@@ -544,7 +544,9 @@ class FMUUnit(UnitBase):
         files = tuple(sorted(Path(kernel.__file__).parent.glob("*.py")))
         return UnitKernel(f"{pkg}.kernel", st, fp, np.zeros(1, dtype=np.int64), u,
                           {p.name: p.index for p in interface.INPUTS}, {p.name: p.index for p in interface.OUTPUTS},
-                          int(layout.N_OUTPUTS), files, commit=commit)
+                          int(layout.N_OUTPUTS), files, commit=commit,
+                          failure="the circuit's implicit solve did not converge even in smaller pieces (through "
+                                  "FMI its doStep returns Discard)")
 
     def _serialized_state(self) -> bytes:
         """The instance's state through fmi2GetFMUstate + fmi2SerializeFMUstate."""

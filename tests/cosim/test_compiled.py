@@ -193,7 +193,7 @@ def test_a_failing_step_stops_the_run_with_the_rows_before_it(monkeypatch, tmp_p
     s = run_scenario(sc, tmp_path / "o", plots=False, observers=[rec])
     assert s.status == "failed" and rec.result.status == "stopped"
     assert rec.result.algorithm["compiled_loop"] is True
-    assert "hydraulics" in s.message and "t = 0.3 s" in s.message, s.message
+    assert "hydraulics" in s.message and "t = 0.3 s" in s.message and "did not converge" in s.message, s.message
     t = rec.rows[:, 0]
     assert t[-1] == pytest.approx(0.3) and len(t) == 601  # t0 and the 600 steps before the failing one
     assert s.steps == 600 and s.simulated_time_s == pytest.approx(0.3)
