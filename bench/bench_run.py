@@ -395,14 +395,15 @@ def _replay_units(cc, init, rows, tick: float, clock, repeat: int = 3, outputs: 
     cmap = cc.t["cmap"]
     ca = np.array([(c, i) for c, (kind, i) in enumerate(cmap) if kind == 3], dtype=np.int64).reshape(-1, 2)
     cb = np.array([(c, i) for c, (kind, i) in enumerate(cmap) if kind == 4], dtype=np.int64).reshape(-1, 2)
-    adaptive = cc.plan.mode == "adaptive"
+    control = cc.plan.adaptive  # None: fixed step
+    adaptive = control is not None
     times, exact = [], True
     for _ in range(repeat + 1):  # the first also compiles (or loads) the replay
         (sa, ua), (sb, ub) = _copies(init[0]), _copies(init[1])
         ya, yb = np.zeros(a.n_outputs), np.zeros(b.n_outputs)
         t0 = clock()
         mod.replay(sa, a.fpar, a.ipar, ua, sb, b.fpar, b.ipar, ub, rows, ca, cb, cc.t["sub"], adaptive,
-                   cc.plan.reference_s, tick, ya, yb, outputs)
+                   control.reference_s if adaptive else 1.0, tick, ya, yb, outputs)
         times.append(clock() - t0)
         last = rows[-1]
         for c, (kind, i) in enumerate(cmap):

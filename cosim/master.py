@@ -238,8 +238,7 @@ class Master:
         self.observers = list(observers)
         if block_rows is not None and (not isinstance(block_rows, int) or block_rows < 1):
             raise BadInput(f"block_rows {block_rows!r} must be an integer >= 1", field="block_rows")
-        self._block_rows = block_rows
-        self.block_rows = block_rows or 256
+        self.block_rows = block_rows  # None: 256 rows, 2048 in the compiled loop
         self.compiled = bool(compiled)
         self.substeps = dict(substeps or {})
         for name, m in self.substeps.items():
@@ -334,7 +333,7 @@ class Master:
         frozen = False
         row_ob = None  # a single-row observer that raised on the row last captured
         compiled_ran = False  # the loop ran compiled (cosim.algorithms.compiled)
-        self._compiled_note = "not reached"
+        compiled_note = "not reached"
         tripped: int | None = None  # rows up to where a block observer stopped the run
         units = self.system.units
         started: list[Any] = []
@@ -392,15 +391,15 @@ class Master:
                     why = "a single-row observer (without observe_block)"
                 else:
                     coupling, why = build_coupling(core, self.algorithm.compiled_plan(core), units,
-                                                   [(core.unit_names.index(e.unit), e.variable) for e in self.events])
-            self._compiled_note = why if coupling is None else ""
+                                                   [(u, core.event_names(u)[slot]) for _, u, slot, _ in events])
+            compiled_note = why if coupling is None else ""
             ev_i, n_ev = 0, len(events)
             do_step = self.algorithm.do_step
             fast = None
             compile_at = core.order if core.fast_ok else -1
             compile_fast = getattr(self.algorithm, "compile", None)
             write_event = core.write_event
-            k_block, block_rows = 1, self.block_rows
+            k_block, block_rows = 1, self.block_rows or 256
             # what exists before the loop (modules, models, units) is never garbage of the
             # loop: frozen, the collector's full passes visit only the loop's own objects
             # (they were 6 % of the loop, each pass walking numba's and pybullet's heaps)
@@ -409,7 +408,7 @@ class Master:
             loop0, cpu0 = _time.perf_counter(), _time.process_time()
             if coupling is not None:
                 compiled_ran = True
-                self._run_compiled(coupling, core, n_total, progress, blocks, observers)
+                self._run_compiled(coupling, core, events, n_total, progress, blocks, observers)
             elif self.variable_step:
                 def emit(step: int, t1: float) -> None:
                     """One row at t1 after step number ``step``: captured for the block
@@ -429,7 +428,7 @@ class Master:
                         row_ob = None
 
                 self._run_variable(core, events, n_total, progress, emit)
-            for n in range(0 if self.variable_step or coupling is not None else n_total):
+            for n in range(0 if self.variable_step or compiled_ran else n_total):
                 t = t0 + n * h
                 if n == compile_at and compile_fast is not None:
                     fast = compile_fast(core)
@@ -506,7 +505,7 @@ class Master:
             message=message,
             error=error,
             algorithm={**self.algorithm.describe(), "compiled_loop": compiled_ran,
-                       **({"compiled_loop_not_used": self._compiled_note} if not compiled_ran else {})},
+                       **({"compiled_loop_not_used": compiled_note} if not compiled_ran else {})},
             extrapolation=self.extrapolation,
             loop_time_s=((loop1 or _time.perf_counter()) - loop0) if loop0 is not None else 0.0,
             loop_cpu_s=((cpu1 or _time.process_time()) - cpu0) if cpu0 is not None else 0.0,
@@ -560,29 +559,29 @@ class Master:
             progress[0], progress[1] = n, k
             emit(n, t0 + k * h)
 
-    def _run_compiled(self, cc: CompiledCoupling, core: Core, k_end: int, progress: list[int],
+    def _run_compiled(self, cc: CompiledCoupling, core: Core, events: list, k_end: int, progress: list[int],
                       blocks: "_Blocks", between: list[Any]) -> None:
         """The loop compiled (cosim.algorithms.compiled): chunks of at most block_rows steps,
         each ending at the next event tick or the end, its rows handed to the block observers;
+        events: the run's (step, unit, event slot, value), in time order;
         between: observers reading no row (``between_steps``), called once after each chunk
         with its last step and time (row None); progress: [steps, ticks], updated per chunk.
         The units get their arrays back at the end, also after a failure or Ctrl-C (which
         is seen between chunks)."""
         h, t0 = self.h, self.t0
         grid = self._grid_ticks if self.variable_step else 0
-        events = [(self._event_step(e), core.unit_names.index(e.unit), e.variable, e.value) for e in self.events]
         ev_i, n_ev = 0, len(events)
         ncol = len(core.columns())
         # larger blocks than the Python path's: the observers' per-block cost was a fifth of
         # the compiled run at 256 rows; 2048 steps are ~50 ms, the latency of a Ctrl-C here
-        n_rows = self._block_rows or 2048
+        n_rows = self.block_rows or 2048
         k = steps = 0
         blocks.deliver()  # the t0 row, captured before the loop
         try:
             while k < k_end:
                 while ev_i < n_ev and events[ev_i][0] <= k:
-                    _, u, var, value = events[ev_i]
-                    cc.write_event(u, var, value)
+                    _, u, slot, value = events[ev_i]
+                    cc.write_event(u, core.event_names(u)[slot], value)
                     ev_i += 1
                 limit = k_end
                 if ev_i < n_ev and events[ev_i][0] < limit:

@@ -285,16 +285,16 @@ class Adaptive(Algorithm):
         """Gauss-seidel coupling with the misfit error runs compiled (cosim.algorithms.compiled)."""
         if self.coupling != "gauss-seidel" or self.error != "misfit" or core.n_units != 2:
             return None
-        from cosim.algorithms.compiled import CouplingPlan
+        from cosim.algorithms.compiled import AdaptiveControl, CouplingPlan
 
         if self._tick == 0.0:
             self._ticks(core)
         lo, hi, nxt = self._m
-        return CouplingPlan("adaptive", first=self._r, tolerance=self.tolerance, abs_tolerance=self.abs_tolerance,
-                            allowed=list(self._allowed), lo=lo, hi=hi, proposal=nxt, eps_prev=self._eps_prev,
-                            safety=self.safety, min_change=self.min_change, max_change=self.max_change,
-                            i_gain=self.i_gain, p_gain=self.p_gain, rollback=self.rollback,
-                            reference_s=self.max_step_s)
+        return CouplingPlan(first=self._r, adaptive=AdaptiveControl(
+            tolerance=self.tolerance, abs_tolerance=self.abs_tolerance, allowed=list(self._allowed), lo=lo, hi=hi,
+            proposal=nxt, eps_prev=self._eps_prev, safety=self.safety, min_change=self.min_change,
+            max_change=self.max_change, i_gain=self.i_gain, p_gain=self.p_gain, rollback=self.rollback,
+            reference_s=self.max_step_s))
 
     def adopt_compiled(self, counters: dict) -> None:
         self.steps += counters["steps"]

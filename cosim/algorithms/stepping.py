@@ -202,7 +202,7 @@ class GaussSeidel(Algorithm):
     def compiled_plan(self, core: "Core") -> "CouplingPlan | None":
         from cosim.algorithms.compiled import CouplingPlan
 
-        return CouplingPlan("fixed", first=self._seq[0]) if len(self._seq) == 2 else None
+        return CouplingPlan(first=self._seq[0]) if len(self._seq) == 2 else None
 
     def do_step(self, core: "Core", n: int, t: float, h: float) -> None:
         advance, read, publish = core.advance, core.read, core.publish
