@@ -169,16 +169,6 @@ def test_port_residuals_per_block_equal_the_per_step_ones(correction):
     per-row observer forces."""
     from cosim.algorithms import EnergyCorrection
 
-    class RowObserver:
-        def start(self, info):
-            pass
-
-        def observe(self, n, t, row):
-            pass
-
-        def finish(self, result):
-            pass
-
     def run(extra, block_rows):
         system, _, _ = build_system()
         rec, en = MemoryRecorder(), InterfaceEnergy()
@@ -189,7 +179,7 @@ def test_port_residuals_per_block_equal_the_per_step_ones(correction):
         cols = [i for i, c in enumerate(rec.columns) if c.startswith("energy[")]
         return [[row[i] for i in cols] for row in rec.rows], en.summary()
 
-    per_step, s1 = run([RowObserver()], 256)
+    per_step, s1 = run([_NoopRows()], 256)
     per_block, s2 = run([], 37)  # blocks that do not divide the run
     assert per_block == per_step and s1 == s2
     assert any(v[1] != 0.0 for v in per_block)  # a residual was there to compare

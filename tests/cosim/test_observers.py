@@ -116,6 +116,26 @@ def test_interface_energy_observer_reports_port(tmp_path):
     assert port["peak_abs_total_J"] >= abs(port["total_J"])
 
 
+def _irregular_times(rng, n):
+    """n + 1 row times (s) of whole 0.25 ms ticks, 1 to 8 ticks apart: some on the 5 ms grid, some between."""
+    import numpy as np
+
+    return np.concatenate(([0], np.cumsum(rng.integers(1, 9, size=n)))) * 2.5e-4
+
+
+def _feed(rows, info, by_row, by_block, rng, max_block):
+    """Start both observers; rows one by one to by_row, in blocks of random sizes (1 to max_block) to by_block."""
+    for ob in (by_row, by_block):
+        ob.start(info)
+    for n, r in enumerate(rows.tolist()):
+        by_row.observe(n, r[0], r)
+    i = 0
+    while i < len(rows):
+        k = int(rng.integers(1, max_block))
+        by_block.observe_block(rows[i:i + k])
+        i += k
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_breakdowns_on_a_grid_take_blocks_as_they_take_rows(seed):
     """Breakdowns with a sample grid: fed in blocks of random sizes (the compiled loop's way)
@@ -129,8 +149,7 @@ def test_breakdowns_on_a_grid_take_blocks_as_they_take_rows(seed):
     from cosim.observers import Breakdowns
 
     rng = np.random.default_rng(seed)
-    ticks = np.concatenate(([0], np.cumsum(rng.integers(1, 9, size=3000))))
-    t = ticks * 2.5e-4
+    t = _irregular_times(rng, 3000)
     flags = np.zeros((len(t), 2))
     for c in range(2):
         state = 0
@@ -141,15 +160,7 @@ def test_breakdowns_on_a_grid_take_blocks_as_they_take_rows(seed):
     rows = np.column_stack([t, flags])
     info = SimpleNamespace(columns=["time", "h.cylinder[1].end_stop", "h.cylinder[2].end_stop"], start_time_s=0.0)
     by_row, by_block = (Breakdowns(unit="h", cylinders=[1, 2], sample_interval_s=5e-3) for _ in range(2))
-    for ob in (by_row, by_block):
-        ob.start(info)
-    for n, r in enumerate(rows.tolist()):
-        by_row.observe(n, r[0], r)
-    i = 0
-    while i < len(rows):
-        k = int(rng.integers(1, 400))
-        by_block.observe_block(rows[i:i + k])
-        i += k
+    _feed(rows, info, by_row, by_block, rng, 400)
     for ob in (by_row, by_block):
         ob.finish(None)
     assert len(by_row.events) > 10
@@ -166,22 +177,13 @@ def test_ride_metrics_take_blocks_as_they_take_rows(seed):
     import numpy as np
 
     rng = np.random.default_rng(seed)
-    ticks = np.concatenate(([0], np.cumsum(rng.integers(1, 9, size=4000))))
-    t = ticks * 2.5e-4
+    t = _irregular_times(rng, 4000)
     sig = np.cumsum(rng.normal(size=(len(t), 4)), axis=0) * 1e-3
     rows = np.column_stack([t, sig])
     names = ["time", "c.hull.vz", "c.hull.z", "c.hull.pitch_rate", "c.hull.pitch"]
     info = SimpleNamespace(columns=names, start_time_s=0.0)
     by_row, by_block = (RideMetrics(unit="c", t_start_s=0.0123, t_end_s=float(t[-1]) - 0.0371) for _ in range(2))
-    for ob in (by_row, by_block):
-        ob.start(info)
-    for n, r in enumerate(rows.tolist()):
-        by_row.observe(n, r[0], r)
-    i = 0
-    while i < len(rows):
-        k = int(rng.integers(1, 500))
-        by_block.observe_block(rows[i:i + k])
-        i += k
+    _feed(rows, info, by_row, by_block, rng, 500)
     a, b = by_row.summary(), by_block.summary()
     assert a["samples"] > 100 and a["interpolated_points"] > 10
     assert a == b
