@@ -21,7 +21,8 @@ and tends to the incompressible quasi-static solution when the macro step is far
 than the chambers' time constants, so any macro step from 1e-4 to 1e-2 s is safe. The
 six chambers are eliminated for a given line pressure (each a monotone scalar equation in
 its pipe flow, solved by safeguarded Newton), so the coupled Newton has only the five
-other nodes as unknowns. Gas: polytropic, or with gas_heat_transfer a temperature state
+other nodes as unknowns; it starts from their last step's rates extrapolated (state
+ST_DSDT), and from the old state should that fail. Gas: polytropic, or with gas_heat_transfer a temperature state
 per cylinder updated exactly (adiabatic part, then relaxation to the wall). LuGre
 bristles use their exact exponential update; valve openings move linearly over
 ``valve_opening_time``. Within a step the cylinders follow x(t) = x + v (t - t0) (the
@@ -303,17 +304,15 @@ def _outer_norm(r, par, xs):
         e = abs(r[i]) / _node_scale(i + L.N_CYL, par, xs)
         if e > worst:
             worst = e
+        elif e != e:  # NaN: never converged (a max that skipped it would read 0)
+            return math.inf
     return worst
 
 
 @njit(cache=True)
-def _implicit_solve(s, h, par, xs, valve, pump_on, q):
-    """One backward-Euler step of all node oil amounts, in place: Newton iterations or -1.
-
-    q holds the previous flows on entry (the chambers' warm start) and the new ones on exit.
-    """
+def _newton(s, s_old, h, par, xs, valve, pump_on, q):
+    """Newton iterations on the non-chamber nodes from the s given, in place: count or -1."""
     tol = par[L.P_NEWTON_TOLERANCE]
-    s_old = s.copy()
     r = np.empty(_N_OUTER)
     jac = np.empty((_N_OUTER, _N_OUTER))
     trial = s.copy()
@@ -354,6 +353,33 @@ def _implicit_solve(s, h, par, xs, valve, pump_on, q):
 
 
 @njit(cache=True)
+def _implicit_solve(s, h, par, xs, valve, pump_on, q, dsdt):
+    """One backward-Euler step of all node oil amounts, in place: Newton iterations or -1.
+
+    q holds the previous flows on entry (the chambers' warm start) and the new ones on exit.
+    dsdt: the non-chamber nodes' oil rates of the last solve (m3/s), updated on success.
+    Newton starts from the linear extrapolation s_old + h dsdt: from s_old it converged
+    only linearly (7 iterations a step on the trapezoid, the tension node's stiff oil
+    behind accumulator B's orifice), from the predictor in 2.6. Should that start fail,
+    the solve is tried again from s_old, the start it always had.
+    """
+    s_old = s.copy()
+    q_old = q.copy()
+    for k in range(_N_OUTER):
+        s[k + L.N_CYL] = s_old[k + L.N_CYL] + h * dsdt[k]
+    iters = _newton(s, s_old, h, par, xs, valve, pump_on, q)
+    if iters < 0:
+        s[:] = s_old
+        q[:] = q_old
+        iters = _newton(s, s_old, h, par, xs, valve, pump_on, q)
+        if iters < 0:
+            return -1
+    for k in range(_N_OUTER):
+        dsdt[k] = (s[k + L.N_CYL] - s_old[k + L.N_CYL]) / h
+    return iters
+
+
+@njit(cache=True)
 def _substep(state, par, inputs, tau0, hs):
     """Advance the state from tau0 to tau0 + hs after the step's start. True if converged."""
     s = state[L.ST_S:L.ST_S + L.N_NODES]
@@ -374,7 +400,7 @@ def _substep(state, par, inputs, tau0, hs):
         elif valve[iv] > target:
             valve[iv] = max(target, valve[iv] - hs / topen)
     pump_on = inputs[L.IN_PUMP] > 0.5
-    iters = _implicit_solve(s, hs, par, xs, valve, pump_on, q)
+    iters = _implicit_solve(s, hs, par, xs, valve, pump_on, q, state[L.ST_DSDT:L.ST_DSDT + _N_OUTER])
     if iters < 0:
         return False
     state[L.ST_NEWTON] += iters
@@ -542,6 +568,8 @@ def initial_state(par, inputs, state):
     state[L.ST_TANK] = 0.0
     for b in range(L.N_BRANCHES):
         state[L.ST_Q + b] = 0.0
+    for k in range(_N_OUTER):
+        state[L.ST_DSDT + k] = 0.0  # at rest: the first solve starts from the state itself
     for i in range(L.N_CYL + 1):
         state[L.ST_XEND + i] = xs[i]
 

@@ -112,7 +112,9 @@ ST_THETA = ST_XEND + N_CYL + 1  # gas temperature / wall temperature per cylinde
                                 # (gas_heat_transfer), at the ST_XEND displacement
 ST_NEWTON = ST_THETA + N_CYL    # solver statistics: Newton iterations since start
 ST_SPLITS = ST_NEWTON + 1       # substeps that had to be split to converge
-N_STATE = ST_SPLITS + 1
+ST_DSDT = ST_SPLITS + 1         # rate of change of the non-chamber nodes' oil (m3/s) over
+                                # the last converged substep: the next solve's predictor
+N_STATE = ST_DSDT + N_NODES - N_CYL
 
 # --- outputs ----------------------------------------------------------------------
 # per cylinder block of OUT_CYL_STRIDE values, cylinder i at i * OUT_CYL_STRIDE

@@ -351,3 +351,65 @@ def test_gas_heat_transfer_dissipates_the_linear_theory_work():
     expect = math.pi * (A1 * amp) ** 2 * P.gas_precharge_pressure / v0 * (g - 1) * wt / (1 + wt**2)
     assert work > 0
     assert work == pytest.approx(expect, rel=0.05)
+
+
+def _driven(c: Circuit, n: int, h: float, start=None) -> tuple[np.ndarray, np.ndarray]:
+    """Step c through road -> lift (pump, relief) -> hold -> release with moving cylinders and
+    tension cylinder; start(c) runs before every step (None: as shipped). Returns the oil
+    pressure of cylinder 0, the line, tension and accumulator B pressures per step, and
+    whether each step had to be split to converge."""
+    modes = [(0, 1, 0, 0, 0), (1, 0, 1, 0, 1), (0, 0, 1, 0, 1), (0, 0, 0, 0, 1), (0, 1, 0, 1, 0)]
+    out, split = [], []
+    for k in range(n):
+        if k % (n // len(modes)) == 0:
+            mode = modes[k * len(modes) // n]
+            _set_mode(c, mode[:4], mode[4])
+        _set_cylinders(c, 0.02 * math.sin(4.0 * k * h), 0.08 * math.cos(4.0 * k * h))
+        c.set_input(L.IN_XT, 0.004 * math.sin(2.0 * k * h))
+        c.set_input(L.IN_VT, 0.008 * math.cos(2.0 * k * h))
+        if start is not None:
+            start(c)
+        splits = c.state[L.ST_SPLITS]
+        c.step(h)
+        o = c.outputs()
+        out.append([o[L.OC_P_OIL], o[L.OUT_LINE_PRESSURE], o[L.OUT_TENSION_PRESSURE], o[L.OUT_ACC_B_PRESSURE]])
+        split.append(c.state[L.ST_SPLITS] > splits)
+    return np.array(out), np.array(split)
+
+
+def _start_from(value: float):
+    def start(c: Circuit) -> None:
+        c.state[L.ST_DSDT:L.ST_DSDT + L.N_NODES - L.N_CYL] = value
+    return start
+
+
+def test_predicted_start_reaches_the_same_solution_in_fewer_iterations():
+    """Newton's start from the extrapolated oil amounts converges to the solution the start
+    from the last state (the predictor zeroed before each step) converges to, within the
+    solver's tolerance, through every mode; in fewer than half the iterations, and with no
+    more steps split for want of convergence (a split step is a different integration, and
+    its difference decays over the next steps: those are left out of the comparison)."""
+    h = 5e-4
+    shipped, plain = _circuit(), _circuit()
+    a, split_a = _driven(shipped, 2000, h)
+    b, split_b = _driven(plain, 2000, h, start=_start_from(0.0))
+    assert split_a.sum() <= split_b.sum()
+    assert shipped.state[L.ST_NEWTON] < 0.5 * plain.state[L.ST_NEWTON]
+    near_split = np.convolve(split_a | split_b, np.ones(40), mode="full")[:len(a)] > 0
+    assert near_split.mean() < 0.2  # most steps are compared
+    # residual <= newton_tolerance x node volume: through dP/ds = K / V that is K x tol in
+    # pressure (1.5e9 x 1e-11 = 0.015 Pa) per node; allow 20x for the nodes' coupling
+    diff = np.abs(a - b)[~near_split]
+    assert diff.max() < 20 * P.oil_bulk_modulus * P.newton_tolerance
+    assert diff.max() > 0  # two different iterations, not the same code path
+
+
+def test_failed_predicted_start_falls_back_to_the_last_state():
+    """A predictor that cannot converge (NaN) costs nothing but time: the solve is done again
+    from the last state, bit for bit what the start from there gives."""
+    h = 5e-4
+    bad, plain = _circuit(), _circuit()
+    a, _ = _driven(bad, 600, h, start=_start_from(math.nan))
+    b, _ = _driven(plain, 600, h, start=_start_from(0.0))
+    assert np.array_equal(a, b)
+    assert np.array_equal(bad.state[:L.ST_NEWTON], plain.state[:L.ST_NEWTON])
