@@ -575,10 +575,15 @@ class Master:
         # larger blocks than the Python path's: the observers' per-block cost was a fifth of
         # the compiled run at 256 rows; 2048 steps are ~50 ms, the latency of a Ctrl-C here
         n_rows = self.block_rows or 2048
-        k = steps = 0
+        k = steps = chunk = 0
         blocks.deliver()  # the t0 row, captured before the loop
+        # the block observers take each chunk's rows on their own thread while the loop (no
+        # GIL held) computes the next; should one of them stop the run, the loop goes back
+        # to the end of the chunk it stopped in, as if it had taken the rows right away
+        pump = _BlockThread(blocks) if blocks.observers else None
+        snaps: dict[int, tuple] = {}
         try:
-            while k < k_end:
+            while k < k_end and not (pump is not None and pump.failed is not None):
                 while ev_i < n_ev and events[ev_i][0] <= k:
                     _, u, slot, value = events[ev_i]
                     cc.write_event(u, core.event_names(u)[slot], value)
@@ -593,14 +598,28 @@ class Master:
                 if r:
                     block = rows[:r]
                     block.flags.writeable = False
-                    blocks.deliver(block)
+                    if pump is None:
+                        blocks.deliver(block)
+                    else:
+                        snaps[chunk] = cc.snapshot()
+                        pump.put(chunk, block)
+                        for old in [c for c in snaps if c < pump.done]:
+                            del snaps[old]
+                        chunk += 1
                     for ob in between:
                         ob.observe(steps, float(block[-1, 0]), None)
                 if status >= FAIL_FIRST:
                     raise cc.error(status, t0 + k * h)
         finally:
+            # every chunk computed reaches the observers; a stop among them is the earlier
+            # cause, and so the reported one
+            failed = pump.close() if pump is not None else None
+            if failed is not None:
+                cc.restore(snaps[failed[0]])
             cc.finish(h)
             self.algorithm.adopt_compiled(cc.counters())
+            if failed is not None:
+                raise failed[1]
 
     def _event_step(self, e: Event) -> int:
         k = (e.time_s - self.t0) / self.h
@@ -648,6 +667,54 @@ class _Blocks:
                     if k:
                         later.observe_block(rows[:k])
                 raise _Tripped(exc, max(0, n0 + k - 1)) from exc
+
+
+class _BlockThread:
+    """Hands blocks to :class:`_Blocks` on a second thread, in order, at most two waiting.
+
+    put(chunk, block) queues a block; done: blocks delivered whole so far; failed: (chunk, the
+    exception its delivery raised) once one did (later blocks are dropped); close() waits
+    until every queued block is delivered and returns failed. While it runs, Python switches
+    threads every 0.5 ms instead of 5 ms: the loop waits for the GIL after each chunk.
+    """
+
+    def __init__(self, blocks: _Blocks) -> None:
+        import queue
+        import sys
+        import threading
+
+        self.blocks = blocks
+        self.done = 0
+        self.failed: tuple[int, BaseException] | None = None
+        self._queue: Any = queue.Queue(maxsize=2)
+        self._switch = sys.getswitchinterval()
+        sys.setswitchinterval(5e-4)
+        self._thread = threading.Thread(target=self._work, name="cosim-block-observers", daemon=True)
+        self._thread.start()
+
+    def _work(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            chunk, block = item
+            if self.failed is None:
+                try:
+                    self.blocks.deliver(block)
+                    self.done = chunk + 1
+                except BaseException as exc:  # noqa: BLE001 - handed to the master's thread
+                    self.failed = (chunk, exc)
+
+    def put(self, chunk: int, block: np.ndarray) -> None:
+        self._queue.put((chunk, block))
+
+    def close(self) -> tuple[int, BaseException] | None:
+        import sys
+
+        self._queue.put(None)
+        self._thread.join()
+        sys.setswitchinterval(self._switch)
+        return self.failed
 
 
 def _row_at(rows: Any, t: float | None) -> int:

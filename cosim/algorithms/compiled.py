@@ -190,7 +190,7 @@ def _row(rows, r, t, cmap, ya, yb, ua, ub, pstep, ptot):
         rows[r, c] = v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run(sa, fa, ia, ua, ya, sb, fb, ib, ub, yb, ya0, yb0, sa_save, ua_save, sb_save, ub_save,
         rt_a, rf_a, rt_b, rf_b, watch, check, cmap, pw, pf, pstep, ptot, rows, t0, tick, k, k_limit, grid,
         adaptive, sub, allowed, ctl, cnt):
@@ -402,6 +402,23 @@ class CompiledCoupling:
             self.allowed, self.ctl, self.cnt)
         self.elapsed_ticks += int(k1) - k
         return int(status), int(r), int(k1)
+
+    def _written(self) -> tuple[np.ndarray, ...]:
+        """Every array the loop writes but the rows."""
+        a, b = self.kernels
+        return (a.state, a.inputs, b.state, b.inputs, self.ya, self.yb, self.ya0, self.yb0, self.sa_save,
+                self.ua_save, self.sb_save, self.ub_save, self.t["pstep"], self.t["ptot"], self.ctl, self.cnt)
+
+    def snapshot(self) -> tuple:
+        """The loop's state now (copies), for :meth:`restore`."""
+        return tuple(x.copy() for x in self._written()), self.elapsed_ticks
+
+    def restore(self, snap: tuple) -> None:
+        """Back to a :meth:`snapshot` (a unit's inputs may be a view of its state: both are
+        put back, the same values)."""
+        arrays, self.elapsed_ticks = snap
+        for dst, src in zip(self._written(), arrays):
+            dst[...] = src
 
     def error(self, status: int, t: float) -> UnitError:
         """The error a failed chunk stands for (status from :meth:`run_chunk`, t: its time)."""

@@ -231,7 +231,9 @@ def test_a_non_finite_force_stops_the_run_naming_the_input(monkeypatch):
 
 def test_ctrl_c_in_the_compiled_loop_ends_the_run_interrupted_after_its_block():
     """A SIGINT during the loop (sent by an observer at 0.5 s) becomes a pending interrupt, raised
-    by StepBoundary after that block: status interrupted, the rows up to there kept."""
+    by StepBoundary after the chunk the loop was computing then: status interrupted, every row
+    computed kept. The observers take the blocks on their own thread, up to three chunks
+    behind the loop (one being delivered, two waiting)."""
     from cosim.interrupts import StepBoundary, handle_interrupts
 
     class KillAt:
@@ -247,8 +249,41 @@ def test_ctrl_c_in_the_compiled_loop_ends_the_run_interrupted_after_its_block():
             pass
 
     with handle_interrupts():
-        s, rec = _run("trapezoid.yaml", ["master.end_time_s=5.0"], True, observers=[KillAt(), StepBoundary()])
+        s, rec = _run("trapezoid.yaml", ["master.end_time_s=12.0"], True, observers=[KillAt(), StepBoundary()])
     assert s.status == "interrupted" and rec.result.algorithm["compiled_loop"] is True
     t = rec.rows[:, 0]
-    assert 0.5 <= t[-1] < 0.5 + 2048 * 1e-3  # the block the signal came in (2048 steps of <= 1 ms), nothing after
+    # the block the signal came in and at most the three chunks after it (2048 steps of <= 1 ms)
+    assert 0.5 <= t[-1] < 0.5 + 4 * 2048 * 1e-3
+    assert np.all(np.diff(t) > 0)
     assert rec.result.end_time_s == pytest.approx(t[-1])
+
+
+def test_an_observer_stopping_the_compiled_loop_leaves_it_at_the_end_of_that_block():
+    """The block observers run on their own thread while the loop computes ahead; when one of
+    them stops the run (a UnitError at 1 s), the loop is put back to the end of the block it
+    stopped in, as if nothing had been computed after it: the controller's step count is the
+    rows an observer listed before it received, and no row after that block reaches anyone."""
+    from cosim.errors import UnitError
+
+    class StopAt:
+        def start(self, info):
+            pass
+
+        def observe_block(self, rows):
+            hit = np.nonzero(rows[:, 0] >= 1.0)[0]
+            if len(hit):
+                raise UnitError("stopped by the test", unit="test", time=float(rows[hit[0], 0]))
+
+        def finish(self, result):
+            pass
+
+    after = _AllRows()
+    s, rec = _run("trapezoid.yaml", ["master.end_time_s=12.0"], True, observers=[StopAt(), after])
+    assert rec.result.status == "stopped" and "stopped by the test" in s.message, s.message
+    assert rec.result.algorithm["compiled_loop"] is True
+    t = rec.rows[:, 0]
+    assert 1.0 <= t[-1] < 1.0 + 2048 * 1e-3  # the whole block the stop came in
+    assert rec.result.algorithm["steps"] == len(t) - 1  # the t0 row is no step
+    stop = t[t >= 1.0][0]
+    assert np.array_equal(after.rows[:, 0], t[t < stop])  # after it: the rows before the stop's
+    assert rec.result.end_time_s == stop and s.steps == len(after.rows) - 1
