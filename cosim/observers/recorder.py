@@ -8,9 +8,13 @@ failure or Ctrl-C, none: ``finish`` flushes). Formats:
 * ``parquet``: each chunk is appended as one record batch to an Arrow IPC stream
   ``<stem>.parts/rows.arrows`` (written straight to the operating system, so the
   batches written survive the process dying hard; a batch costs a tenth of a parquet
-  chunk's encoding and no new file); ``finish`` writes the stream into ``path`` as one
-  parquet file (dictionary encoding for Integer and Boolean columns only: for floats it
-  cost 5x the time and made the file larger) and removes the parts.
+  chunk's encoding and no new file). The same chunks are encoded into the parquet file
+  as the run goes, a row group per ``ROW_GROUP_ROWS`` rows, into ``<stem>.parts`` (in the
+  compiled loop that encoding runs on the observers' thread, beside the loop: a 20 s
+  trapezoid's 53k rows cost 0.1 s to encode at the end); ``finish`` writes the last
+  rows, moves the file to ``path`` and removes the parts. Dictionary encoding for
+  Integer and Boolean columns only: for floats it cost 5x the time and made the file
+  larger.
   :func:`read_recording` reads either form: the complete batches of a stream cut short
   by a crash, and the parquet parts older runs left.
 
@@ -34,7 +38,9 @@ import numpy as np
 from cosim.errors import BadInput
 from cosim.observers.base import Observer, typed_column
 
-__all__ = ["Recorder", "MemoryRecorder", "read_recording"]
+__all__ = ["Recorder", "MemoryRecorder", "read_recording", "ROW_GROUP_ROWS"]
+
+ROW_GROUP_ROWS = 8192  # rows per parquet row group: what finish may still have to encode
 
 
 class _Columns:
@@ -139,6 +145,9 @@ class Recorder(_Columns, Observer):
         self._writer = None
         self._parts: Path | None = None
         self._stream: Any = None  # (file, ipc writer) once the first chunk is written
+        self._parquet: Any = None  # the parquet writer once the first row group is written
+        self._pending: list[Any] = []  # tables not yet in a row group
+        self._n_pending = 0
 
     def start(self, info: Any) -> None:
         self._select(info)
@@ -231,6 +240,22 @@ class Recorder(_Columns, Observer):
             f = pa.OSFile(str(self._parts / _STREAM), "wb")
             self._stream = (f, ipc.new_stream(f, table.schema))
         self._stream[1].write_table(table)
+        self._pending.append(table)
+        self._n_pending += n
+        if self._n_pending >= ROW_GROUP_ROWS:
+            self._write_row_group()
+
+    def _write_row_group(self) -> None:
+        """The pending chunks as one row group of the parquet file in the parts folder."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = self._pending[0] if len(self._pending) == 1 else pa.concat_tables(self._pending)
+        self._pending, self._n_pending = [], 0
+        if self._parquet is None:
+            coded = [c for c, t in zip(self.columns, self._types) if t in ("Integer", "Boolean")]
+            self._parquet = pq.ParquetWriter(str(self._parts / _PARQUET), table.schema, use_dictionary=coded)
+        self._parquet.write_table(table, row_group_size=len(table))
 
     def finish(self, result: Any) -> None:
         self.flush()
@@ -249,14 +274,18 @@ class Recorder(_Columns, Observer):
             w.close()
             f.close()
             self._stream = None
-            table = _read_stream(self._parts / _STREAM)
-        else:
+        if self._pending:
+            self._write_row_group()
+        if self._parquet is not None:
+            self._parquet.close()
+            self._parquet = None
+            os.replace(self._parts / _PARQUET, self.path)
+        else:  # no row at all: an empty file with the columns
             table = pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), 0, [None, pa.py_buffer(b"")])
                                           for _ in self.columns], names=self.columns)
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        coded = [c for c, t in zip(self.columns, self._types) if t in ("Integer", "Boolean")]
-        pq.write_table(table, tmp, use_dictionary=coded)
-        os.replace(tmp, self.path)
+            tmp = self.path.with_name(self.path.name + ".tmp")
+            pq.write_table(table, tmp)
+            os.replace(tmp, self.path)
         shutil.rmtree(self._parts)
         self._parts = None
 
@@ -280,6 +309,7 @@ def read_recording(path: str | os.PathLike):
 
 
 _STREAM = "rows.arrows"
+_PARQUET = "rows.parquet.tmp"  # the parquet file being written (complete only after finish)
 
 
 def _read_stream(path: Path):

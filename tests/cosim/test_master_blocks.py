@@ -277,6 +277,43 @@ def test_a_stream_cut_short_still_reads(tmp_path):
     assert list(df["x"]) == [float(n) for n in range(200)]
 
 
+def test_parquet_is_written_in_row_groups_as_the_rows_come(tmp_path):
+    """The recorder encodes its parquet file as the rows come, a row group per ROW_GROUP_ROWS
+    rows or a little more (whole chunks), beside the stream a crash would leave; finish adds
+    the last rows and moves it into place. Read back: every row given, each column of its type."""
+    import pyarrow.parquet as pq
+
+    from cosim.master import RunInfo
+    from cosim.observers.recorder import ROW_GROUP_ROWS
+
+    cols = ["time", "u.x", "u.stop", "u.flag"]
+    types = {"u.x": VariableInfo("x", "output"), "u.stop": VariableInfo("stop", "output", type="Integer"),
+             "u.flag": VariableInfo("flag", "output", type="Boolean")}
+    rec = Recorder(tmp_path / "ts.parquet", flush_every=1000)
+    rec.start(RunInfo(columns=cols, start_time_s=0.0, macro_step_s=1e-3, n_steps=20000, variables=types, ports=[]))
+    rng = np.random.default_rng(5)
+    n = 2 * ROW_GROUP_ROWS + 3001
+    data = np.column_stack([np.arange(n) * 1e-3, rng.standard_normal(n), rng.integers(-1, 2, n),
+                            rng.integers(0, 2, n)]).astype(float)
+    at = 0
+    while at < n:
+        k = int(rng.integers(1, 3000))
+        rec.observe_block(data[at:at + k])
+        at += k
+    parts = tmp_path / "ts.parts"
+    assert (parts / "rows.parquet.tmp").stat().st_size > 100_000  # two row groups encoded already
+    assert len(read_recording(tmp_path / "ts.parquet")) >= n - 1000  # a crash now keeps the stream
+    rec.finish(None)
+    assert not parts.exists()
+    f = pq.ParquetFile(tmp_path / "ts.parquet")
+    sizes = [f.metadata.row_group(i).num_rows for i in range(f.num_row_groups)]
+    assert sum(sizes) == n and len(sizes) == 3
+    assert all(ROW_GROUP_ROWS <= s < ROW_GROUP_ROWS + 1000 for s in sizes[:-1])
+    df = read_recording(tmp_path / "ts.parquet")
+    assert list(df.dtypes.astype(str)) == ["float64", "float64", "int64", "bool"]
+    assert np.array_equal(df.to_numpy(dtype=float), data)
+
+
 def test_divergence_watch_trips_at_the_first_bad_row_of_a_block():
     """DivergenceWatch on blocks: the first non-finite or over-limit row trips it, with the
     column's name and that row's time; columns NaN from the start are not watched."""
