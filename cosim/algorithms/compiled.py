@@ -193,8 +193,12 @@ def _row(rows, r, t, cmap, ya, yb, ua, ub, pstep, ptot):
 @njit(cache=True, nogil=True)
 def run(sa, fa, ia, ua, ya, sb, fb, ib, ub, yb, ya0, yb0, sa_save, ua_save, sb_save, ub_save,
         rt_a, rf_a, rt_b, rf_b, watch, check, cmap, pw, pf, pstep, ptot, rows, t0, tick, k, k_limit, grid,
-        adaptive, sub, allowed, ctl, cnt):
+        adaptive, sub, allowed, ctl, cnt, first):
     """Steps from tick k until k_limit (or the rows are full); returns (status, rows, k).
+
+    first: the samples at t0 first, ya0 and yb0 from the kernels' outputs now (with k at
+    k_limit nothing else: how the coupling gets them, one compiled function loaded, not
+    each kernel's output function besides).
 
     Unit a steps first on b's samples at t (ya0, yb0: the samples published at t), then b on
     a's new outputs. rt_*/rf_*: the routes into a (from b's outputs) and into b; watch: rt_a's
@@ -202,6 +206,9 @@ def run(sa, fa, ia, ua, ya, sb, fb, ib, ub, yb, ya0, yb0, sa_save, ua_save, sb_s
     fixed step (adaptive False): one tick per step, sub-steps per step; adaptive: ctl / cnt
     (module cosim.algorithms.compiled), grid: output grid in ticks (0 none).
     """
+    if first:
+        out_a(sa, fa, ia, ua, ya0)
+        out_b(sb, fb, ib, ub, yb0)
     r = 0
     nr = rows.shape[0]
     while k < k_limit and r < nr:
@@ -360,7 +367,6 @@ class CompiledCoupling:
         self.yb = np.zeros(b.n_outputs)
         self.ya0 = self.ya.copy()
         self.yb0 = self.yb.copy()
-        self._first_outputs()
         self.sa_save, self.ua_save = a.state.copy(), a.inputs.copy()
         self.sb_save, self.ub_save = b.state.copy(), b.inputs.copy()
         self.ctl = np.zeros(16)
@@ -376,12 +382,11 @@ class CompiledCoupling:
             self.allowed = np.array(list(p.allowed), dtype=np.int64)
         self.elapsed_ticks = 0
         self._done = False
+        self._first_outputs()
 
     def _first_outputs(self) -> None:
         """The samples at t0: the kernels' outputs now (what the units' getters read)."""
-        ka, kb = self.kernels
-        self.mod.out_a(ka.state, ka.fpar, ka.ipar, ka.inputs, self.ya0)
-        self.mod.out_b(kb.state, kb.fpar, kb.ipar, kb.inputs, self.yb0)
+        self._call(0.0, 1.0, 0, 0, 0, np.empty((0, len(self.t["cmap"]))), first=True)
 
     def write_event(self, u: int, variable: str, value: Any) -> None:
         """An event's value into unit u's (core index) kernel input."""
@@ -392,16 +397,20 @@ class CompiledCoupling:
     def run_chunk(self, t0: float, tick: float, k: int, k_limit: int, grid: int, rows: np.ndarray
                   ) -> tuple[int, int, int]:
         """Steps from tick k towards k_limit, rows written into ``rows``; (status, rows, k)."""
+        status, r, k1 = self._call(t0, tick, k, k_limit, grid, rows)
+        self.elapsed_ticks += int(k1) - k
+        return int(status), int(r), int(k1)
+
+    def _call(self, t0: float, tick: float, k: int, k_limit: int, grid: int, rows: np.ndarray,
+              first: bool = False) -> tuple:
         a, b = self.kernels
         t = self.t
-        status, r, k1 = self.mod.run(
+        return self.mod.run(
             a.state, a.fpar, a.ipar, a.inputs, self.ya, b.state, b.fpar, b.ipar, b.inputs, self.yb,
             self.ya0, self.yb0, self.sa_save, self.ua_save, self.sb_save, self.ub_save,
             t["rt_a"], t["rf_a"], t["rt_b"], t["rf_b"], t["watch"], t["check"], t["cmap"], t["pw"], t["pf"],
             t["pstep"], t["ptot"], rows, t0, tick, k, k_limit, grid, self.plan.adaptive is not None, t["sub"],
-            self.allowed, self.ctl, self.cnt)
-        self.elapsed_ticks += int(k1) - k
-        return int(status), int(r), int(k1)
+            self.allowed, self.ctl, self.cnt, first)
 
     def _written(self) -> tuple[np.ndarray, ...]:
         """Every array the loop writes but the rows."""

@@ -158,8 +158,8 @@ class Recorder(_Columns, Observer):
             self._writer.writerow(self.columns)
             self._fh.flush()
         else:
-            import pyarrow.ipc  # noqa: F401 - loaded here, before the run, not at its first chunk (~30 ms)
-
+            # pyarrow is imported at the first chunk: in the compiled loop on the observers'
+            # thread, beside the loop (~45 ms with pyarrow.parquet)
             self._parts = self.path.with_name(self.path.stem + ".parts")
             if self._parts.exists():
                 shutil.rmtree(self._parts)
