@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import gc
 import math
+import sys
+import threading
 import time as _time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -674,21 +676,28 @@ class _BlockThread:
 
     put(chunk, block) queues a block; done: blocks delivered whole so far; failed: (chunk, the
     exception its delivery raised) once one did (later blocks are dropped); close() waits
-    until every queued block is delivered and returns failed. While it runs, Python switches
-    threads every 0.5 ms instead of 5 ms: the loop waits for the GIL after each chunk.
+    until every queued block is delivered and returns failed. While any runs, Python switches
+    threads every 0.5 ms instead of 5 ms: the loop waits for the GIL after each chunk (the
+    interval is the process's: counted, so runs on several threads of a sweep worker put
+    the user's value back when the last ends).
     """
+
+    _active = 0
+    _switch = 0.0
+    _lock = threading.Lock()
 
     def __init__(self, blocks: _Blocks) -> None:
         import queue
-        import sys
-        import threading
 
         self.blocks = blocks
         self.done = 0
         self.failed: tuple[int, BaseException] | None = None
         self._queue: Any = queue.Queue(maxsize=2)
-        self._switch = sys.getswitchinterval()
-        sys.setswitchinterval(5e-4)
+        with _BlockThread._lock:
+            if _BlockThread._active == 0:
+                _BlockThread._switch = sys.getswitchinterval()
+                sys.setswitchinterval(5e-4)
+            _BlockThread._active += 1
         self._thread = threading.Thread(target=self._work, name="cosim-block-observers", daemon=True)
         self._thread.start()
 
@@ -709,11 +718,12 @@ class _BlockThread:
         self._queue.put((chunk, block))
 
     def close(self) -> tuple[int, BaseException] | None:
-        import sys
-
         self._queue.put(None)
         self._thread.join()
-        sys.setswitchinterval(self._switch)
+        with _BlockThread._lock:
+            _BlockThread._active -= 1
+            if _BlockThread._active == 0:
+                sys.setswitchinterval(_BlockThread._switch)
         return self.failed
 
 

@@ -287,3 +287,38 @@ def test_an_observer_stopping_the_compiled_loop_leaves_it_at_the_end_of_that_blo
     stop = t[t >= 1.0][0]
     assert np.array_equal(after.rows[:, 0], t[t < stop])  # after it: the rows before the stop's
     assert rec.result.end_time_s == stop and s.steps == len(after.rows) - 1
+
+
+def test_the_switch_interval_is_the_users_again_after_compiled_runs_on_two_threads():
+    """The observers' thread shortens Python's thread switch interval while a compiled loop
+    runs; two runs at once on two threads (a sweep worker's) leave the user's value behind."""
+    import sys
+    import threading
+
+    before = sys.getswitchinterval()
+    sys.setswitchinterval(0.004)
+    try:
+        seen = []
+
+        class Probe:
+            def start(self, info):
+                pass
+
+            def observe_block(self, rows):
+                seen.append(sys.getswitchinterval())
+
+            def finish(self, result):
+                pass
+
+        results = []
+        threads = [threading.Thread(target=lambda: results.append(
+            _run("trapezoid.yaml", ["master.end_time_s=1.0"], True, observers=[Probe()])[0])) for _ in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert len(results) == 2 and all(s.ok for s in results)
+        assert min(seen) == pytest.approx(5e-4)  # while a loop ran
+        assert sys.getswitchinterval() == pytest.approx(0.004)
+    finally:
+        sys.setswitchinterval(before)
