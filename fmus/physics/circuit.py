@@ -22,8 +22,7 @@ than the chambers' time constants, so any macro step from 1e-4 to 1e-2 s is safe
 six chambers are eliminated for a given line pressure (each a monotone scalar equation in
 its pipe flow, solved by safeguarded Newton), so the coupled Newton has only the five
 other nodes as unknowns; it starts from their last step's rates extrapolated (state
-ST_DSDT; the chambers' flows likewise, ST_DQDT), and from the old state should that
-fail. Gas: polytropic, or with gas_heat_transfer a temperature state
+ST_DSDT), and from the old state should that fail. Gas: polytropic, or with gas_heat_transfer a temperature state
 per cylinder updated exactly (adiabatic part, then relaxation to the wall). LuGre
 bristles use their exact exponential update; valve openings move linearly over
 ``valve_opening_time``. Within a step the cylinders follow x(t) = x + v (t - t0) (the
@@ -354,24 +353,20 @@ def _newton(s, s_old, h, par, xs, valve, pump_on, q):
 
 
 @njit(cache=True)
-def _implicit_solve(s, h, par, xs, valve, pump_on, q, dsdt, dqdt):
+def _implicit_solve(s, h, par, xs, valve, pump_on, q, dsdt):
     """One backward-Euler step of all node oil amounts, in place: Newton iterations or -1.
 
-    q holds the previous flows on entry and the new ones on exit. dsdt: the non-chamber
-    nodes' oil rates of the last solve (m3/s), dqdt: the pipe flows' rates (m3/s2), both
-    updated on success. Newton starts from the linear extrapolation s_old + h dsdt: from
-    s_old it converged only linearly (7 iterations a step on the trapezoid, the tension
-    node's stiff oil behind accumulator B's orifice), from the predictor in 2.6. The
-    chambers' scalar solves start from q_old + h dqdt (on the trapezoid 8.3 -> 5.6 us a
-    step). Should the predicted start fail, the solve is tried again from s_old and q_old,
-    the start it always had.
+    q holds the previous flows on entry (the chambers' warm start) and the new ones on exit.
+    dsdt: the non-chamber nodes' oil rates of the last solve (m3/s), updated on success.
+    Newton starts from the linear extrapolation s_old + h dsdt: from s_old it converged
+    only linearly (7 iterations a step on the trapezoid, the tension node's stiff oil
+    behind accumulator B's orifice), from the predictor in 2.6. Should that start fail,
+    the solve is tried again from s_old, the start it always had.
     """
     s_old = s.copy()
     q_old = q.copy()
     for k in range(_N_OUTER):
         s[k + L.N_CYL] = s_old[k + L.N_CYL] + h * dsdt[k]
-    for i in range(L.N_CYL):
-        q[i] = q_old[i] + h * dqdt[i]
     iters = _newton(s, s_old, h, par, xs, valve, pump_on, q)
     if iters < 0:
         s[:] = s_old
@@ -381,8 +376,6 @@ def _implicit_solve(s, h, par, xs, valve, pump_on, q, dsdt, dqdt):
             return -1
     for k in range(_N_OUTER):
         dsdt[k] = (s[k + L.N_CYL] - s_old[k + L.N_CYL]) / h
-    for i in range(L.N_CYL):
-        dqdt[i] = (q[i] - q_old[i]) / h
     return iters
 
 
@@ -407,8 +400,7 @@ def _substep(state, par, inputs, tau0, hs):
         elif valve[iv] > target:
             valve[iv] = max(target, valve[iv] - hs / topen)
     pump_on = inputs[L.IN_PUMP] > 0.5
-    iters = _implicit_solve(s, hs, par, xs, valve, pump_on, q, state[L.ST_DSDT:L.ST_DSDT + _N_OUTER],
-                            state[L.ST_DQDT:L.ST_DQDT + L.N_CYL])
+    iters = _implicit_solve(s, hs, par, xs, valve, pump_on, q, state[L.ST_DSDT:L.ST_DSDT + _N_OUTER])
     if iters < 0:
         return False
     state[L.ST_NEWTON] += iters
@@ -578,8 +570,6 @@ def initial_state(par, inputs, state):
         state[L.ST_Q + b] = 0.0
     for k in range(_N_OUTER):
         state[L.ST_DSDT + k] = 0.0  # at rest: the first solve starts from the state itself
-    for i in range(L.N_CYL):
-        state[L.ST_DQDT + i] = 0.0
     for i in range(L.N_CYL + 1):
         state[L.ST_XEND + i] = xs[i]
 

@@ -114,9 +114,7 @@ ST_NEWTON = ST_THETA + N_CYL    # solver statistics: Newton iterations since sta
 ST_SPLITS = ST_NEWTON + 1       # substeps that had to be split to converge
 ST_DSDT = ST_SPLITS + 1         # rate of change of the non-chamber nodes' oil (m3/s) over
                                 # the last converged substep: the next solve's predictor
-ST_DQDT = ST_DSDT + N_NODES - N_CYL  # rate of change of each pipe flow (m3/s2) over the
-                                # last converged substep: the chambers' solves start from it
-N_STATE = ST_DQDT + N_CYL
+N_STATE = ST_DSDT + N_NODES - N_CYL
 
 # --- outputs ----------------------------------------------------------------------
 # per cylinder block of OUT_CYL_STRIDE values, cylinder i at i * OUT_CYL_STRIDE

@@ -380,7 +380,6 @@ def _driven(c: Circuit, n: int, h: float, start=None) -> tuple[np.ndarray, np.nd
 def _start_from(value: float):
     def start(c: Circuit) -> None:
         c.state[L.ST_DSDT:L.ST_DSDT + L.N_NODES - L.N_CYL] = value
-        c.state[L.ST_DQDT:L.ST_DQDT + L.N_CYL] = value
     return start
 
 
