@@ -350,7 +350,8 @@ def test_run_unwritable_out_exits_2_before_running(where: str, fakes: None, buil
 def test_real_run_signalled_mid_run_keeps_its_results(sig: str, tmp_path: Path) -> None:
     """`cosim run` of the shipped trapezoid (FMU + PyBullet) in its own process, signalled
     once the master loop streams rows (what `timeout` or a scheduler does): exit 130,
-    summary.json says interrupted at the time the merged time series ends."""
+    summary.json says interrupted at the time the merged time series ends. 60 s simulated
+    (~3 s of loop), so the signal lands well inside the loop (the 20 s run's loop is ~0.6 s)."""
     import signal
     import subprocess
     import sys
@@ -361,17 +362,19 @@ def test_real_run_signalled_mid_run_keeps_its_results(sig: str, tmp_path: Path) 
     out = tmp_path / "o"
     root = Path(__file__).resolve().parents[2]
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(root / "scenarios" / "trapezoid.yaml"),
-                             "--out", str(out), "--no-progress", "--no-plots"], cwd=tmp_path,
+                             "--out", str(out), "--no-progress", "--no-plots", "--set", "master.end_time_s=60"],
+                            cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not any((out / "timeseries.parts").glob("*")) and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.1)
-    time.sleep(0.5)
+        time.sleep(0.02)
+    time.sleep(0.2)
     proc.send_signal(getattr(signal, sig))
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted", summary["message"]
+    assert 0 < summary["simulated_time_s"] < 60
     df = pd.read_parquet(out / "timeseries.parquet")
     # a fixed step counts the steps before the interrupted boundary (its row is written); a
     # variable step (the shipped trapezoid's adaptive) counts the step its last row closes
