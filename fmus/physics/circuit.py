@@ -311,7 +311,8 @@ def _outer_norm(r, par, xs):
 
 @njit(cache=True)
 def _newton(s, s_old, h, par, xs, valve, pump_on, q):
-    """Newton iterations on the non-chamber nodes from the s given, in place: count or -1."""
+    """Newton iterations on the non-chamber nodes from the s given, in place: (converged,
+    iterations taken)."""
     tol = par[L.P_NEWTON_TOLERANCE]
     r = np.empty(_N_OUTER)
     jac = np.empty((_N_OUTER, _N_OUTER))
@@ -323,10 +324,10 @@ def _newton(s, s_old, h, par, xs, valve, pump_on, q):
     norm = _outer_norm(r, par, xs)
     for it in range(60):
         if norm <= tol:
-            return it
+            return True, it
         dx = -r
         if not _solve_dense(jac, dx, _N_OUTER):
-            return -1
+            return False, it
         lam = 1.0
         accepted = False
         for _ls in range(20):
@@ -343,13 +344,13 @@ def _newton(s, s_old, h, par, xs, valve, pump_on, q):
                 break
             lam *= 0.5
         if not accepted:
-            return -1
+            return False, it
         s[:] = trial
         q[:] = q_trial
         r[:] = r_trial
         jac[:, :] = jac_trial
         norm = tnorm
-    return 60 if norm <= tol else -1
+    return norm <= tol, 60
 
 
 @njit(cache=True)
@@ -361,19 +362,21 @@ def _implicit_solve(s, h, par, xs, valve, pump_on, q, dsdt):
     Newton starts from the linear extrapolation s_old + h dsdt: from s_old it converged
     only linearly (7 iterations a step on the trapezoid, the tension node's stiff oil
     behind accumulator B's orifice), from the predictor in 2.6. Should that start fail,
-    the solve is tried again from s_old, the start it always had.
+    the solve is tried again from s_old, the start it always had (the count includes the
+    failed start's iterations).
     """
     s_old = s.copy()
     q_old = q.copy()
     for k in range(_N_OUTER):
         s[k + L.N_CYL] = s_old[k + L.N_CYL] + h * dsdt[k]
-    iters = _newton(s, s_old, h, par, xs, valve, pump_on, q)
-    if iters < 0:
+    ok, iters = _newton(s, s_old, h, par, xs, valve, pump_on, q)
+    if not ok:
         s[:] = s_old
         q[:] = q_old
-        iters = _newton(s, s_old, h, par, xs, valve, pump_on, q)
-        if iters < 0:
+        ok, again = _newton(s, s_old, h, par, xs, valve, pump_on, q)
+        if not ok:
             return -1
+        iters += again
     for k in range(_N_OUTER):
         dsdt[k] = (s[k + L.N_CYL] - s_old[k + L.N_CYL]) / h
     return iters
