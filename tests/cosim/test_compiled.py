@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from cosim.commands.run import apply_sets
+from cosim.observers.base import Observer
 from cosim.run import build_units, run_scenario
 from cosim.scenario import load_scenario
 
@@ -236,7 +237,7 @@ def test_ctrl_c_in_the_compiled_loop_ends_the_run_interrupted_after_its_block():
     behind the loop (one being delivered, two waiting)."""
     from cosim.interrupts import StepBoundary, handle_interrupts
 
-    class KillAt:
+    class KillAt(Observer):
         def start(self, info):
             self.sent = False
 
@@ -244,9 +245,6 @@ def test_ctrl_c_in_the_compiled_loop_ends_the_run_interrupted_after_its_block():
             if not self.sent and rows[-1, 0] >= 0.5:
                 self.sent = True
                 os.kill(os.getpid(), signal.SIGINT)
-
-        def finish(self, result):
-            pass
 
     with handle_interrupts():
         s, rec = _run("trapezoid.yaml", ["master.end_time_s=12.0"], True, observers=[KillAt(), StepBoundary()])
@@ -265,17 +263,11 @@ def test_an_observer_stopping_the_compiled_loop_leaves_it_at_the_end_of_that_blo
     rows an observer listed before it received, and no row after that block reaches anyone."""
     from cosim.errors import UnitError
 
-    class StopAt:
-        def start(self, info):
-            pass
-
+    class StopAt(Observer):
         def observe_block(self, rows):
             hit = np.nonzero(rows[:, 0] >= 1.0)[0]
             if len(hit):
                 raise UnitError("stopped by the test", unit="test", time=float(rows[hit[0], 0]))
-
-        def finish(self, result):
-            pass
 
     after = _AllRows()
     s, rec = _run("trapezoid.yaml", ["master.end_time_s=12.0"], True, observers=[StopAt(), after])
@@ -300,15 +292,9 @@ def test_the_switch_interval_is_the_users_again_after_compiled_runs_on_two_threa
     try:
         seen = []
 
-        class Probe:
-            def start(self, info):
-                pass
-
+        class Probe(Observer):
             def observe_block(self, rows):
                 seen.append(sys.getswitchinterval())
-
-            def finish(self, result):
-                pass
 
         results = []
         threads = [threading.Thread(target=lambda: results.append(

@@ -20,6 +20,7 @@ from cosim.core import Core
 from cosim.errors import UnitError
 from cosim.master import Master
 from cosim.observers import Breakdowns, InterfaceEnergy, MemoryRecorder, Recorder, read_recording
+from cosim.observers.base import Observer
 from cosim.units.base import UnitBase, VariableInfo
 from cosim_analytic import build_system
 
@@ -342,15 +343,9 @@ def test_gc_is_frozen_only_during_the_loop():
     when a unit fails."""
     seen = []
 
-    class Peek:
-        def start(self, info):
-            pass
-
+    class Peek(Observer):
         def observe_block(self, rows):
             seen.append(gc.get_freeze_count())
-
-        def finish(self, result):
-            pass
 
     assert gc.get_freeze_count() == 0
     system, _, _ = build_system()
