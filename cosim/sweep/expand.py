@@ -110,20 +110,27 @@ def _check(data: Mapping[str, Any], path: str, known_keys: KnownKeys | None) -> 
 
 
 def set_path(data: dict[str, Any], path: str, value: Any) -> None:
-    """Set dotted ``path`` in ``data`` in place, creating missing mappings on the way."""
+    """Set dotted ``path`` in ``data`` in place, creating missing mappings on the way;
+    ValueError (as get_path's) where a list is met with a segment that is not one of its
+    indices (e.g. a path under a list an earlier ``set`` value put there)."""
     segs = path.split(".")
     node: Any = data
-    for seg in segs[:-1]:
+    for i, seg in enumerate(segs):
         if isinstance(node, list):
-            node = node[int(seg)]
+            try:
+                item = _step(node, seg, ".".join(segs[:i]))
+            except _BadPath as exc:
+                raise ValueError(exc.message) from None
+            if i == len(segs) - 1:
+                node[int(seg)] = value
+            else:
+                node = item
+        elif i == len(segs) - 1:
+            node[seg] = value
         else:
             if not isinstance(node.get(seg), (dict, list)):
                 node[seg] = {}
             node = node[seg]
-    if isinstance(node, list):
-        node[int(segs[-1])] = value
-    else:
-        node[segs[-1]] = value
 
 
 def format_value(value: Any) -> str:
@@ -196,13 +203,20 @@ def expand(
         raise ScenarioError(where, problems)
 
     cases = []
+    swept = "grid" if spec.grid is not None else "cases"
     for name, base in bases.items():
         for values in _value_sets(spec):
             data = copy.deepcopy(dict(base))
-            for p, v in itertools.chain(spec.set.items(), values.items()):
-                set_path(data, p, copy.deepcopy(v))
+            for section, items in (("set", spec.set.items()), (swept, values.items())):
+                for p, v in items:
+                    try:
+                        set_path(data, p, copy.deepcopy(v))
+                    except ValueError as exc:  # a path through what an earlier set value replaced
+                        problems.append(Problem(f"{section}.{p}", f"in scenario {name!r}, after set: {exc}"))
             src = sources.get(name) if sources else None
             cases.append(Case(scenario=name, values=values, data=data, source=src, case_id=case_id(name, values)))
+    if problems:
+        raise ScenarioError(where, list({(q.location, q.message): q for q in problems}.values()))
     ids = [c.case_id for c in cases]
     if len(set(ids)) != len(ids):
         dup = sorted({i for i in ids if ids.count(i) > 1})

@@ -86,6 +86,18 @@ def test_bad_index_and_bad_set_path_both_reported():
     assert "index 0..0" in locs["grid.events.3.t"]
 
 
+def test_a_path_through_a_list_an_earlier_set_value_made_is_reported():
+    """`set: {units: []}` replaces the units by a list; a grid path under units.hydraulics
+    then has no list index to address: a located problem (found by the sweep fuzzer, which
+    got a raw int() ValueError), once for the grid path, not per case."""
+    spec = _spec({"scenarios": {"a": "a.yaml"}, "set": {"units": []}, "grid": {D: [0.003, 0.006]}})
+    with pytest.raises(ScenarioError) as info:
+        expand(spec, {"a": base_scenario()}, where="s.yaml")
+    (problem,) = info.value.problems
+    assert problem.location == f"grid.{D}"
+    assert "after set" in problem.message and "units is a list of 0" in problem.message
+
+
 def test_known_keys_hook_admits_a_parameter_the_base_leaves_at_default():
     def known(base, parent):
         return ["lugre_sigma0"] if parent[-1:] == ("parameters",) else []
